@@ -27,6 +27,7 @@ import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from rig.control import PAPER_PID, PidGains
@@ -316,6 +317,7 @@ class DCMotorDrive(ServoDrive):
         self._gamma = gains.kd / (tf + dt)
         self._fused: np.ndarray | None = None
         self._fused_constant: tuple[np.ndarray, ...] | None = None
+        self._fused_template = np.zeros((36, 48))  # the mass-free rows, filled once
         self.reset(np.zeros(6))
 
     def reset(self, angles: np.ndarray) -> None:
@@ -329,30 +331,28 @@ class DCMotorDrive(ServoDrive):
         self._fused = None
 
     def _fused_map(self) -> np.ndarray:
-        """The unsaturated step as one linear map, (42, 48).
+        """The unsaturated step as one linear map, (36, 48).
 
         Input [angles, rates, setpoint, setpoint rate, derivative, integral, last error,
         feed-forward voltage] (48);
         output [derivative, integral, last error (the new PID states), torque, voltage,
-        current, 0 (room for the power)]. With no servo saturated and none winding up,
-        every line of :meth:`_saturating_torques` is linear in the input; only the
-        torque and what follows it depend on the mass matrix.
+        current]. With no servo saturated and none winding up, every line of
+        :meth:`_saturating_torques` is linear in the input; only the torque, voltage and
+        current rows depend on the mass matrix, and only they are rewritten when it changes.
         """
         if self._fused_constant is None:
-            self._fused_constant = self._mass_free_maps()
-        states, v0, offset, rates, damping = self._fused_constant
-        motor, dt = self.motor, self.dt
-        # the damping is the same on every servo, c: with M = V L V^T, the propagator
-        # expm(-dt c M^-1) = V exp(-dt c / L) V^T (as _step_maps, without M^-1)
-        mass = self._mass_matrix
-        eigenvalues, vectors = np.linalg.eigh(0.5 * (mass + mass.T))
-        change = np.expm1(-dt * damping[0] / eigenvalues)
-        end_rates = rates + (vectors * change) @ vectors.T @ offset
-        gain = (vectors * (eigenvalues * change / dt)) @ vectors.T  # M (Phi - 1) / dt
-        voltage = v0 - (self.gains.kp + self._gamma) * dt * end_rates
-        back_emf = motor.torque_constant * motor.gear_ratio * end_rates
-        current = (voltage - back_emf) / motor.resistance
-        return np.vstack([states, gain @ offset, voltage, current, np.zeros((6, 48))])
+            states, v0, offset, rates, damping = self._mass_free_maps()
+            self._fused_constant = v0, offset, rates, damping
+            self._fused_template[:18] = states
+        v0, offset, rates, damping = self._fused_constant
+        fused = self._fused_template.copy()
+        motor = self.motor
+        _mass_dependent_rows(
+            self._mass_matrix, offset, v0, rates, damping[0], self.dt,
+            (self.gains.kp + self._gamma) * self.dt, motor.torque_constant * motor.gear_ratio,
+            motor.resistance, fused[18:],
+        )
+        return fused
 
     def _mass_free_maps(self) -> tuple[np.ndarray, ...]:
         """The parts of :meth:`_fused_map` that do not depend on the mass matrix: new PID
@@ -383,12 +383,9 @@ class DCMotorDrive(ServoDrive):
             # fast path: one product for the whole step, kept if no voltage saturates
             if self._fused is None:
                 self._fused = self._fused_map()
-            out = np.dot(self._fused, np.concatenate((angles, rates, setpoint, setpoint_rate,
-                                                      self._pid, v_ff)))
-            values = out[24:30].tolist()
-            limit = self.motor.supply_voltage
-            if max(values) <= limit and min(values) >= -limit:  # NaN goes the long way
-                np.multiply(out[24:30], out[30:36], out=out[36:])
+            out = np.empty(42)
+            if _fused_step(self._fused, angles, rates, setpoint, setpoint_rate, self._pid,
+                           v_ff, self.motor.supply_voltage, out):
                 self._pid = out[:18]
                 self.telemetry = DriveTelemetry.of_row(out[18:])
                 return out[18:24]
@@ -434,3 +431,48 @@ class DCMotorDrive(ServoDrive):
             np.concatenate((torque, voltage, current, voltage * current))
         )
         return torque
+
+
+# Compiled kernels of DCMotorDrive: they run every physics step (the step) or every
+# inertia refresh (the rows), on arrays of 6 to 48 numbers, where numpy's per-call
+# overhead costs more than the arithmetic.
+
+
+@numba.njit(cache=True)
+def _fused_step(fused, angles, rates, setpoint, setpoint_rate, pid, v_ff, limit, out) -> bool:
+    """out[:36] = fused @ [angles, rates, setpoint, setpoint_rate, pid, v_ff] and
+    out[36:] = voltage * current; False (out unusable) if a voltage passes +/-limit or is
+    not a number."""
+    inputs = np.empty(48)
+    inputs[:6], inputs[6:12], inputs[12:18] = angles, rates, setpoint
+    inputs[18:24], inputs[24:42], inputs[42:] = setpoint_rate, pid, v_ff
+    for row in range(36):
+        total = 0.0
+        for i in range(48):
+            total += fused[row, i] * inputs[i]
+        out[row] = total
+    for i in range(24, 30):
+        if not (-limit <= out[i] <= limit):
+            return False
+    for i in range(6):
+        out[36 + i] = out[24 + i] * out[30 + i]
+    return True
+
+
+@numba.njit(cache=True)
+def _mass_dependent_rows(mass, offset, v0, rates, damping, dt, voltage_per_rate,
+                         back_emf_per_rate, resistance, rows) -> None:
+    """Torque, voltage and current rows (18, 48) of the fused map for a mass matrix.
+
+    The damping is the same on every servo, c: with M = V L V^T, the propagator
+    expm(-dt c M^-1) = V exp(-dt c / L) V^T (as ServoDrive._step_maps, without M^-1).
+    """
+    eigenvalues, vectors = np.linalg.eigh(0.5 * (mass + mass.T))
+    change = np.expm1(-dt * damping / eigenvalues)
+    propagator_change = (vectors * change) @ vectors.T  # Phi - 1
+    gain = (vectors * (eigenvalues * change / dt)) @ vectors.T  # M (Phi - 1) / dt
+    end_rates = rates + propagator_change @ offset
+    rows[:6] = gain @ offset
+    voltage = v0 - voltage_per_rate * end_rates
+    rows[6:12] = voltage
+    rows[12:18] = (voltage - back_emf_per_rate * end_rates) / resistance

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import math
 
+import numba
 import numpy as np
 
 from rig import kinematics
@@ -82,7 +83,8 @@ def _mass_constants(geometry: PlatformGeometry) -> tuple[np.ndarray, np.ndarray]
     return body_inertia, horns
 
 
-def _rotation(phi: float, theta: float, psi: float) -> np.ndarray:
+@numba.njit(cache=True)
+def _rotation_kernel(phi: float, theta: float, psi: float) -> np.ndarray:
     """R = Rz(psi) Ry(theta) Rx(phi) of one pose, as rig.kinematics.rotation_matrices."""
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
@@ -92,14 +94,6 @@ def _rotation(phi: float, theta: float, psi: float) -> np.ndarray:
         [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
         [-st, ct * sf, ct * cf],
     ])
-
-
-# skew(a) = [a]x as a linear map of a: skew(a).ravel() = _SKEW @ a
-_SKEW = np.array([
-    [0, 0, 0], [0, 0, -1], [0, 1, 0],
-    [0, 0, 1], [0, 0, 0], [-1, 0, 0],
-    [0, -1, 0], [1, 0, 0], [0, 0, 0],
-], dtype=float)
 
 
 def servo_mass_matrix(
@@ -114,34 +108,77 @@ def servo_mass_matrix(
     each horn about its shaft, each rod from its end velocities (module docstring); all
     six legs at once, for one configuration.
     """
-    pose, angles = np.asarray(pose, float), np.asarray(angles, float)
     body_inertia, horns = _mass_constants(geometry)
-    rotation = _rotation(*pose[3:].tolist())
-    # J (paper eq. 3, as rig.kinematics.jacobian) and the rates of each leg's two ends
-    arms = geometry.platform_anchors @ rotation.T  # r_i = R p_i
-    skews = (arms @ _SKEW.T).reshape(6, 3, 3)  # [r_i]x
-    cos, sin = np.cos(angles)[:, None], np.sin(angles)[:, None]
-    up = np.array([0.0, 0.0, 1.0])
-    tips = geometry.base_anchors + geometry.horn_length * (cos * geometry.horn_directions
-                                                           + sin * up)
-    rods = arms + (pose[:3] + np.array([0.0, 0.0, geometry.home_height])) - tips
-    tangents = geometry.horn_length * (-sin * geometry.horn_directions + cos * up)
-    denominator = np.einsum("ij,ij->i", rods, tangents)[:, None]
-    moments = np.einsum("ijk,ik->ij", skews, rods)  # r_i x u_i
-    j_inverse = np.linalg.inv(np.concatenate([rods, moments], axis=1) / denominator)
-    # anchor velocity per servo rate: v + omega x r = J^-1[:3] - [r]x J^-1[3:], (6, 3, 6)
-    points = j_inverse[:3] - skews @ j_inverse[3:]
-    # platform + tool: (R^T J^-1)^T I_body (R^T J^-1)
-    local = (rotation.T @ j_inverse.reshape(2, 3, 6)).reshape(6, 6)
-    mass = local.T @ body_inertia @ local
-    # horn tip i moves with servo i only, along its tangent t_i: rod energy
-    # m/6 (|v_a|^2 + v_a . v_b + |v_b|^2) summed over the legs
-    flat = points.reshape(18, 6)
-    cross = np.einsum("ik,ikm->im", tangents, points)  # t_i . v_b,i per servo rate
-    m_rod = geometry.rod_mass
-    mass += m_rod / 3.0 * (flat.T @ flat) + m_rod / 6.0 * (cross + cross.T)
-    mass[np.diag_indices(6)] += (horns + reflected_rotor_inertia
-                                 + m_rod / 3.0 * np.einsum("ij,ij->i", tangents, tangents))
+    return _servo_mass_matrix(
+        np.asarray(pose, dtype=float), np.asarray(angles, dtype=float),
+        geometry.platform_anchors, geometry.base_anchors, geometry.horn_directions,
+        geometry.horn_length, geometry.home_height, geometry.rod_mass, body_inertia,
+        horns + reflected_rotor_inertia,
+    )
+
+
+@numba.njit(cache=True)
+def _servo_mass_matrix(pose, angles, platform_anchors, base_anchors, horn_directions,
+                       horn_length, home_height, rod_mass, body_inertia, shaft_inertias):
+    # Compiled, with the 6x6 products written out: the servo loop asks for M every few
+    # tens of milliseconds, and as numpy calls on 6x6 arrays it cost several times more in
+    # call overhead than in arithmetic.
+    rotation = _rotation_kernel(pose[3], pose[4], pose[5])
+    origin = np.array([pose[0], pose[1], pose[2] + home_height])
+    arms = platform_anchors @ rotation.T  # r_i = R p_i
+    jacobian = np.empty((6, 6))  # paper eq. 3, as rig.kinematics.jacobian
+    tangents = np.empty((6, 3))  # horn-tip velocity per servo rate, t_i
+    for i in range(6):
+        cos, sin = math.cos(angles[i]), math.sin(angles[i])
+        tip = base_anchors[i] + horn_length * cos * horn_directions[i]
+        tip[2] += horn_length * sin
+        rod = arms[i] + origin - tip  # u_i
+        tangents[i] = -horn_length * sin * horn_directions[i]
+        tangents[i, 2] += horn_length * cos
+        denominator = rod @ tangents[i]
+        r = arms[i]
+        jacobian[i, :3] = rod / denominator
+        jacobian[i, 3] = (r[1] * rod[2] - r[2] * rod[1]) / denominator  # r_i x u_i
+        jacobian[i, 4] = (r[2] * rod[0] - r[0] * rod[2]) / denominator
+        jacobian[i, 5] = (r[0] * rod[1] - r[1] * rod[0]) / denominator
+    j_inverse = np.linalg.inv(jacobian)
+    # platform + tool: (R^T J^-1)^T I_body (R^T J^-1), J^-1 rotated into the platform frame
+    local = np.zeros((6, 6))
+    for a in range(3):
+        for b in range(3):
+            for j in range(6):
+                local[a, j] += rotation[b, a] * j_inverse[b, j]
+                local[3 + a, j] += rotation[b, a] * j_inverse[3 + b, j]
+    weighted = np.zeros((6, 6))  # I_body (R^T J^-1)
+    for a in range(6):
+        for b in range(6):
+            for j in range(6):
+                weighted[a, j] += body_inertia[a, b] * local[b, j]
+    mass = np.zeros((6, 6))
+    for j in range(6):
+        for k in range(6):
+            for a in range(6):
+                mass[j, k] += local[a, j] * weighted[a, k]
+    # rod i: m/6 (|v_a|^2 + v_a . v_b + |v_b|^2) with v_a = t_i (servo i only) and v_b the
+    # anchor's velocity v + omega x r_i = J^-1[:3] - [r_i]x J^-1[3:], per servo rate
+    anchor = np.empty((3, 6))
+    for i in range(6):
+        x, y, z = arms[i, 0], arms[i, 1], arms[i, 2]
+        for j in range(6):
+            wx, wy, wz = j_inverse[3, j], j_inverse[4, j], j_inverse[5, j]
+            anchor[0, j] = j_inverse[0, j] - (y * wz - z * wy)
+            anchor[1, j] = j_inverse[1, j] - (z * wx - x * wz)
+            anchor[2, j] = j_inverse[2, j] - (x * wy - y * wx)
+        for j in range(6):
+            cross = (tangents[i, 0] * anchor[0, j] + tangents[i, 1] * anchor[1, j]
+                     + tangents[i, 2] * anchor[2, j])  # t_i . v_b
+            mass[i, j] += rod_mass / 6.0 * cross
+            mass[j, i] += rod_mass / 6.0 * cross
+            for k in range(6):
+                mass[j, k] += rod_mass / 3.0 * (anchor[0, j] * anchor[0, k]
+                                                + anchor[1, j] * anchor[1, k]
+                                                + anchor[2, j] * anchor[2, k])
+        mass[i, i] += shaft_inertias[i] + rod_mass / 3.0 * (tangents[i] @ tangents[i])
     return mass
 
 

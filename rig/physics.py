@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
+import numba
 import numpy as np
 import pybullet
 
@@ -203,18 +204,6 @@ class RigState:
                 f"loop_error={self.loop_error!r}, worst_leg={self.worst_leg!r})")
 
 
-def _closure_maps(anchors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(18, 30) map from [rod ends (18), platform position (3), rotation (9, row-major)] to
-    the six rod-end to anchor gaps (flat), and the (18, 6) sum of each leg's squares."""
-    gap_map = np.zeros((18, 30))
-    gap_map[:, :18] = np.eye(18)
-    for leg, anchor in enumerate(anchors):
-        for axis in range(3):
-            gap_map[3 * leg + axis, 18 + axis] = -1.0
-            gap_map[3 * leg + axis, 21 + 3 * axis:24 + 3 * axis] = -anchor
-    return gap_map, np.repeat(np.eye(6), 3, axis=0)
-
-
 class RigWorld:
     """The simulated rig: load, close the loops, step with servo torques, sense.
 
@@ -229,7 +218,7 @@ class RigWorld:
         self.dt = self.settings.dt
         self.physics_hz = self.settings.physics_hz
         self._home_height = self.geometry.home_height
-        self._gap_map, self._leg_sums = _closure_maps(self.geometry.platform_anchors)
+        self._anchors = np.ascontiguousarray(self.geometry.platform_anchors)
         self._limits = (self.settings.max_loop_error, self.settings.max_platform_speed,
                         self.settings.max_platform_rate)
         self.gravity = gravity_vector(self.settings.gravity)
@@ -333,8 +322,8 @@ class RigWorld:
 
     def _sense(self, torques: list[float], first: bool = False) -> None:
         # Written for speed: this runs every physics step. PyBullet's tuples go into one
-        # new flat array (RigState); the loop-closure gaps are one product with it, and
-        # the stability guard uses plain floats.
+        # new flat array (RigState); one compiled kernel reads it for the loop-closure gaps
+        # and the stability guard.
         # (the client id goes positionally: keyword parsing costs PyBullet ~0.1 us a call)
         client, state = self.client, self.state
         (a1, w1, _, _), (a2, w2, _, _), (a3, w3, _, _), (a4, w4, _, _), (a5, w5, _, _), \
@@ -357,33 +346,22 @@ class RigWorld:
             x, y, z - self._home_height, *euler, *wrench, *euler, 0.0, *linear, *angular,
             *r1[4], *r2[4], *r3[4], *r4[4], *r5[4], *r6[4], *position, *m,
         ), float, _ROW_SIZE)
-        gaps = np.dot(self._gap_map, row[_CLOSURE])  # rod end - (position + R anchor)
-        gaps *= gaps
-        gaps_squared = np.dot(gaps, self._leg_sums)
-        worst = int(gaps_squared.argmax())
-        state.loop_error = row[_LOOP_ERROR] = loop_error = math.sqrt(gaps_squared[worst])
+        loop_error, worst, stable = _check_step(row, self._anchors, *self._limits)
+        state.loop_error = row[_LOOP_ERROR] = loop_error
         state.worst_leg = worst
         state._previous = None if first else state._row
         state._row = row
         state._acceleration = None
         state.time = self.time
-        vx, vy, vz = linear
-        ox, oy, oz = angular
-        finite = math.isfinite(a1 + a2 + a3 + a4 + a5 + a6 + w1 + w2 + w3 + w4 + w5 + w6
-                               + x + y + z + vx + vy + vz + ox + oy + oz)
-        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        rate = max(abs(ox), abs(oy), abs(oz))
-        max_loop_error, max_speed, max_rate = self._limits
-        if (not finite or loop_error > max_loop_error or speed > max_speed
-                or rate > max_rate):
-            self._raise_unstable(speed, angular)
+        if not stable:
+            self._raise_unstable()
 
-    def _raise_unstable(self, speed: float, angular: tuple[float, float, float]) -> None:
+    def _raise_unstable(self) -> None:
         state, settings = self.state, self.settings
+        linear, angular = state.platform_twist[:3], state.platform_twist[3:]
+        speed = float(np.linalg.norm(linear))
         where = f"t = {state.time:.4f} s"
-        values = np.concatenate([state.servo_angles, state.servo_rates, state.platform_pose,
-                                 state.platform_twist])
-        if not np.all(np.isfinite(values)):
+        if not np.all(np.isfinite(state._row)):
             raise PhysicsError(f"{where}: the simulation produced a non-finite state")
         if state.loop_error > settings.max_loop_error:
             raise PhysicsError(
@@ -471,3 +449,27 @@ class RigWorld:
 
     def __exit__(self, *exc_info: object) -> None:
         self.close()
+
+
+@numba.njit(cache=True)
+def _check_step(row, anchors, max_loop_error, max_speed, max_rate):
+    """(worst rod-end to anchor gap, its leg, whether every reading is finite and within
+    the stability guard's bounds) from a RigState row. Compiled: it runs every physics step."""
+    position, rotation = row[_CLOSURE.stop - 12:_CLOSURE.stop - 9], row[_CLOSURE.stop - 9:]
+    worst, leg = -1.0, 0
+    for i in range(6):
+        squared = 0.0
+        for a in range(3):
+            gap = row[_CLOSURE.start + 3 * i + a] - position[a]
+            for b in range(3):
+                gap -= rotation[3 * a + b] * anchors[i, b]
+            squared += gap * gap
+        if squared > worst:  # a NaN gap leaves the worst leg and is caught below
+            worst, leg = squared, i
+    loop_error = math.sqrt(worst) if worst >= 0.0 else math.nan
+    twist = row[_TWIST]
+    speed = math.sqrt(twist[0] ** 2 + twist[1] ** 2 + twist[2] ** 2)
+    rate = max(abs(twist[3]), abs(twist[4]), abs(twist[5]))
+    finite = np.all(np.isfinite(row))
+    stable = finite and loop_error <= max_loop_error and speed <= max_speed and rate <= max_rate
+    return loop_error, leg, stable
