@@ -159,10 +159,13 @@ def _telemetry_view(where: slice, doc: str) -> property:
 class DriveTelemetry:
     """What the six servo drives did on the last step (SI units, each shape (6,)).
 
-    The fields are views of :attr:`row`, [torque, voltage, current, power] (24,).
+    The fields are views of :attr:`row`, [torque, voltage, current, power] (24,). A drive
+    makes a new telemetry (and row) every step and never changes one it has handed out:
+    the servo loop keeps the rows by reference.
     """
 
     __slots__ = ("row",)
+    SIZE = 24
 
     torque = _telemetry_view(slice(0, 6), "Joint torque, N m.")
     voltage = _telemetry_view(slice(6, 12), "Motor voltage, V.")
@@ -176,14 +179,15 @@ class DriveTelemetry:
         current: np.ndarray | None = None,
         power: np.ndarray | None = None,
     ) -> None:
-        self.row = np.zeros(24)
+        self.row = np.zeros(self.SIZE)
         for where, value in enumerate((torque, voltage, current, power)):
             if value is not None:
                 self.row[6 * where:6 * where + 6] = value
 
     @classmethod
     def of_row(cls, row: np.ndarray) -> DriveTelemetry:
-        """Telemetry whose fields are views of ``row`` (24,), not copied."""
+        """Telemetry whose fields are views of ``row`` (24,), not copied; a (24, N) row
+        gives fields (6, N)."""
         telemetry = cls.__new__(cls)
         telemetry.row = row
         return telemetry

@@ -111,8 +111,8 @@ class WorldSettings:
 # copies them with one slice), then the twist and what the loop-closure check reads.
 _ANGLES, _RATES, _TORQUES = slice(0, 6), slice(6, 12), slice(12, 18)
 _POSE, _WRENCH, _WRIST, _LOOP_ERROR = slice(18, 24), slice(24, 30), slice(30, 33), 33
-_TWIST, _CLOSURE = slice(34, 40), slice(40, 70)  # rod ends, platform position, rotation
-_ROW_SIZE = 70
+_TWIST, _ROD_ENDS, _QUATERNION = slice(34, 40), slice(40, 58), slice(58, 62)
+_ROW_SIZE = 62
 
 
 def _view(where: slice, doc: str) -> property:
@@ -322,8 +322,8 @@ class RigWorld:
 
     def _sense(self, torques: list[float], first: bool = False) -> None:
         # Written for speed: this runs every physics step. PyBullet's tuples go into one
-        # new flat array (RigState); one compiled kernel reads it for the loop-closure gaps
-        # and the stability guard.
+        # new flat array (RigState), which one compiled kernel completes (pose angles,
+        # wrist angles, loop-closure gap) and checks (the stability guard).
         # (the client id goes positionally: keyword parsing costs PyBullet ~0.1 us a call)
         client, state = self.client, self.state
         (a1, w1, _, _), (a2, w2, _, _), (a3, w3, _, _), (a4, w4, _, _), (a5, w5, _, _), \
@@ -334,20 +334,15 @@ class RigWorld:
         r1, r2, r3, r4, r5, r6 = pybullet.getLinkStates(  # with forward kinematics
             self.legs, self.rod_ends, 0, 1, client
         )
-        m = pybullet.getMatrixFromQuaternion(orientation)
-        euler = (
-            math.atan2(m[7], m[8]),
-            -math.asin(max(-1.0, min(1.0, m[6]))),
-            math.atan2(m[3], m[0]),
-        )
-        x, y, z = position
+        # the platform's base-frame position goes into the pose's first three slots
         row = np.fromiter((
             a1, a2, a3, a4, a5, a6, w1, w2, w3, w4, w5, w6, *torques,
-            x, y, z - self._home_height, *euler, *wrench, *euler, 0.0, *linear, *angular,
-            *r1[4], *r2[4], *r3[4], *r4[4], *r5[4], *r6[4], *position, *m,
+            *position, 0.0, 0.0, 0.0, *wrench, 0.0, 0.0, 0.0, 0.0, *linear, *angular,
+            *r1[4], *r2[4], *r3[4], *r4[4], *r5[4], *r6[4], *orientation,
         ), float, _ROW_SIZE)
-        loop_error, worst, stable = _check_step(row, self._anchors, *self._limits)
-        state.loop_error = row[_LOOP_ERROR] = loop_error
+        loop_error, worst, stable = _complete_and_check(row, self._anchors,
+                                                        self._home_height, *self._limits)
+        state.loop_error = loop_error
         state.worst_leg = worst
         state._previous = None if first else state._row
         state._row = row
@@ -452,21 +447,42 @@ class RigWorld:
 
 
 @numba.njit(cache=True)
-def _check_step(row, anchors, max_loop_error, max_speed, max_rate):
-    """(worst rod-end to anchor gap, its leg, whether every reading is finite and within
-    the stability guard's bounds) from a RigState row. Compiled: it runs every physics step."""
-    position, rotation = row[_CLOSURE.stop - 12:_CLOSURE.stop - 9], row[_CLOSURE.stop - 9:]
+def _complete_and_check(row, anchors, home_height, max_loop_error, max_speed, max_rate):
+    """Fill in a RigState row's derived readings and check it; compiled (every step).
+
+    The row arrives with the platform's base-frame position in the pose and its
+    orientation quaternion; this writes the pose relative to home (eq. 1 angles from
+    R = Rz(psi) Ry(theta) Rx(phi)), the wrist angles (the platform's rotation about its
+    centre) and the worst rod-end to anchor gap. Returns (that gap, its leg, whether every
+    reading is finite and within the stability guard's bounds).
+    """
+    x, y, z, w = row[_QUATERNION]
+    s = 2.0 / (x * x + y * y + z * z + w * w)  # rotation matrix of a unit quaternion
+    rotation = np.array([
+        [1.0 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
+        [s * (x * y + z * w), 1.0 - s * (x * x + z * z), s * (y * z - x * w)],
+        [s * (x * z - y * w), s * (y * z + x * w), 1.0 - s * (x * x + y * y)],
+    ])
+    pose = row[_POSE]
+    position = pose[:3].copy()
+    pose[2] -= home_height
+    pose[3] = math.atan2(rotation[2, 1], rotation[2, 2])
+    pose[4] = -math.asin(max(-1.0, min(1.0, rotation[2, 0])))
+    pose[5] = math.atan2(rotation[1, 0], rotation[0, 0])
+    row[_WRIST] = pose[3:]
+    rod_ends = row[_ROD_ENDS]
     worst, leg = -1.0, 0
     for i in range(6):
         squared = 0.0
         for a in range(3):
-            gap = row[_CLOSURE.start + 3 * i + a] - position[a]
+            gap = rod_ends[3 * i + a] - position[a]
             for b in range(3):
-                gap -= rotation[3 * a + b] * anchors[i, b]
+                gap -= rotation[a, b] * anchors[i, b]
             squared += gap * gap
         if squared > worst:  # a NaN gap leaves the worst leg and is caught below
             worst, leg = squared, i
     loop_error = math.sqrt(worst) if worst >= 0.0 else math.nan
+    row[_LOOP_ERROR] = loop_error
     twist = row[_TWIST]
     speed = math.sqrt(twist[0] ** 2 + twist[1] ** 2 + twist[2] ** 2)
     rate = max(abs(twist[3]), abs(twist[4]), abs(twist[5]))
