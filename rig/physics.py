@@ -331,14 +331,16 @@ class RigWorld:
         position, orientation = pybullet.getBasePositionAndOrientation(self.platform, client)
         linear, angular = pybullet.getBaseVelocity(self.platform, client)
         wrench = pybullet.getJointState(self.platform, self.tool_link, client)[2]
-        r1, r2, r3, r4, r5, r6 = pybullet.getLinkStates(  # with forward kinematics
+        # the rod ends' centres of mass, with forward kinematics: the loop-closure
+        # constraints pin those frames (their link frames come back rounded to ~1e-9 m)
+        r1, r2, r3, r4, r5, r6 = pybullet.getLinkStates(
             self.legs, self.rod_ends, 0, 1, client
         )
         # the platform's base-frame position goes into the pose's first three slots
         row = np.fromiter((
             a1, a2, a3, a4, a5, a6, w1, w2, w3, w4, w5, w6, *torques,
             *position, 0.0, 0.0, 0.0, *wrench, 0.0, 0.0, 0.0, 0.0, *linear, *angular,
-            *r1[4], *r2[4], *r3[4], *r4[4], *r5[4], *r6[4], *orientation,
+            *r1[0], *r2[0], *r3[0], *r4[0], *r5[0], *r6[0], *orientation,
         ), float, _ROW_SIZE)
         loop_error, worst, stable = _complete_and_check(row, self._anchors,
                                                         self._home_height, *self._limits)

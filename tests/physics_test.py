@@ -5,9 +5,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pybullet
 import pytest
 
-from rig import dynamics, kinematics
+from rig import dynamics, kinematics, physics
 from rig.actuators import DCMotorDrive, IdealDrive
 from rig.errors import PhysicsError
 from rig.geometry import PlatformGeometry
@@ -177,14 +178,56 @@ def test_same_run_twice_gives_identical_numbers() -> None:
 
 def test_reset_returns_to_home_with_every_loop_closed() -> None:
     with RigWorld(GEOMETRY) as world:
-        assert world.state.loop_error < 1e-8  # URDF numbers carry 12 digits
+        assert world.state.loop_error < 1e-11  # URDF numbers carry 12 digits
         trajectory, _ = _tremor_trajectory(world, 0.3)
         simulate(world, DCMotorDrive(world.dt), trajectory)
         assert np.abs(world.state.platform_pose).max() > 1e-4
         world.reset()
-        assert world.state.loop_error < 1e-8  # URDF numbers carry 12 digits
+        assert world.state.loop_error < 1e-11  # URDF numbers carry 12 digits
         assert world.time == 0.0
         np.testing.assert_allclose(world.state.platform_pose, np.zeros(6), atol=1e-12)
+
+
+def test_sensors_read_what_pybullet_reports() -> None:
+    """Pose, wrist angles and loop-closure gap (filled in by a compiled kernel) against
+    PyBullet's own base state and link frames, during a tremor."""
+    checked = []
+
+    def compare(k: int, state) -> None:
+        if k % 97:
+            return
+        client = world.client
+        position, orientation = pybullet.getBasePositionAndOrientation(world.platform, client)
+        rotation = np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        pose = state.platform_pose
+        np.testing.assert_allclose(pose[:3] + np.array([0.0, 0.0, GEOMETRY.home_height]), position,
+                                   rtol=0, atol=1e-15)
+        np.testing.assert_allclose(kinematics.rotation_matrices(*pose[3:]), rotation,
+                                   rtol=0, atol=1e-14)
+        np.testing.assert_array_equal(state.wrist_angles, pose[3:])
+        # the constraints pin the two links' centres of mass (index 0 of a link state)
+        gaps = [np.linalg.norm(np.subtract(
+            pybullet.getLinkState(world.legs, end, 0, 1, client)[0],
+            pybullet.getLinkState(world.platform, anchor, 0, 1, client)[0]))
+            for end, anchor in zip(world.rod_ends, world.platform_anchors, strict=True)]
+        assert state.loop_error == pytest.approx(max(gaps), rel=1e-6, abs=1e-13)
+        assert gaps[state.worst_leg] >= max(gaps) - 1e-13
+        checked.append(max(gaps))
+
+    with RigWorld(GEOMETRY) as world:
+        trajectory, _ = _tremor_trajectory(world, 0.6)
+        simulate(world, DCMotorDrive(world.dt), trajectory, on_step=compare)
+    assert len(checked) == 7 and max(checked) > 2e-8  # real, non-zero gaps were compared
+
+
+def test_a_non_finite_reading_stops_the_run() -> None:
+    with RigWorld(GEOMETRY) as world:
+        row = world.state._row.copy()
+        row[physics._POSE.start + 2] += GEOMETRY.home_height  # back to the raw reading
+        args = (world._anchors, GEOMETRY.home_height, *world._limits)
+        assert physics._complete_and_check(row.copy(), *args)[2]
+        row[physics._WRENCH.start] = math.nan  # the tool wrench too, not only the motion
+        assert not physics._complete_and_check(row, *args)[2]
 
 
 def test_guard_stops_an_unstable_run_with_time_and_place() -> None:
