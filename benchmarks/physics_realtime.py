@@ -1,13 +1,14 @@
 """Real-time factor of a tremor replay at 1 kHz, against PyBullet's bare stepping.
 
-    python benchmarks/physics_realtime.py [--duration-s 10] [--repeats 3]
+    python benchmarks/physics_realtime.py [--duration-s 10] [--repeats 5]
 
 One run, the same model: (1) the whole servo loop (setpoints, DC motors under the
 paper's PID, the implicit drive step, sensing, loop-closure check, recording) on a 5 Hz,
 5 deg tremor on all three wrist axes; (2) ``stepSimulation`` alone on the same world,
 applying the torque sequence (1) recorded, open loop (the least any torque-driven loop
 costs); (3) ``stepSimulation`` alone, unpowered. Repeats are interleaved and the best
-time of each is kept (the machine is shared and noisy).
+time of each is kept (the machine is shared and noisy); the loop's ratio is also printed
+repeat by repeat.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ def tremor(world: RigWorld, duration_s: float) -> ServoTrajectory:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration-s", type=float, default=10.0)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     with RigWorld(PlatformGeometry(), WorldSettings(physics_hz=1000.0)) as world:
         trajectory = tremor(world, args.duration_s)
@@ -76,8 +77,10 @@ def main() -> None:
           f"{args.duration_s / replay:6.2f} x   {1e6 * replay / steps:6.1f} us/step")
     print(f"  stepSimulation alone        {bare:7.3f} s   real-time factor "
           f"{args.duration_s / bare:6.2f} x   {1e6 * bare / steps:6.1f} us/step")
+    pairs = np.array(loop_times) / np.array(replay_times)  # each repeat's own ratio
     print(f"  loop / (step + torques)     {loop / replay:7.3f}   "
-          f"(loop overhead {1e6 * (loop - replay) / steps:5.1f} us/step)")
+          f"(loop overhead {1e6 * (loop - replay) / steps:5.1f} us/step; repeat by repeat "
+          f"{pairs.min():.3f}-{pairs.max():.3f}, median {np.median(pairs):.3f})")
     print(f"  loop / bare step            {loop / bare:7.3f}   (target <= 1.5)")
     print("  (unpowered, the falling rig costs the constraint solver more iterations than the "
           "tracked motion: compare the loop with 'stepSimulation + torques')")

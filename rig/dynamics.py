@@ -1,4 +1,5 @@
-"""Analytic rigid-body quantities of the rig in servo coordinates (numpy only).
+"""Analytic rigid-body quantities of the rig in servo coordinates (numpy; the servo-space
+inertia, which the servo loop asks for every few tens of milliseconds, compiled with numba).
 
 Used to check the simulation (static holding torques under gravity) and by the servo
 drives (the servo-space inertia that makes the stiff motor loop implicit). Each rod is a
