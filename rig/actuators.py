@@ -159,13 +159,10 @@ def _telemetry_view(where: slice, doc: str) -> property:
 class DriveTelemetry:
     """What the six servo drives did on the last step (SI units, each shape (6,)).
 
-    The fields are views of :attr:`row`, [torque, voltage, current, power] (24,). A drive
-    makes a new telemetry (and row) every step and never changes one it has handed out:
-    the servo loop keeps the rows by reference.
+    The fields are views of :attr:`row`, [torque, voltage, current, power] (24,).
     """
 
     __slots__ = ("row",)
-    SIZE = 24
 
     torque = _telemetry_view(slice(0, 6), "Joint torque, N m.")
     voltage = _telemetry_view(slice(6, 12), "Motor voltage, V.")
@@ -179,15 +176,14 @@ class DriveTelemetry:
         current: np.ndarray | None = None,
         power: np.ndarray | None = None,
     ) -> None:
-        self.row = np.zeros(self.SIZE)
+        self.row = np.zeros(24)
         for where, value in enumerate((torque, voltage, current, power)):
             if value is not None:
                 self.row[6 * where:6 * where + 6] = value
 
     @classmethod
     def of_row(cls, row: np.ndarray) -> DriveTelemetry:
-        """Telemetry whose fields are views of ``row`` (24,), not copied; a (24, N) row
-        gives fields (6, N)."""
+        """Telemetry whose fields are views of ``row`` (24,), not copied."""
         telemetry = cls.__new__(cls)
         telemetry.row = row
         return telemetry
@@ -442,7 +438,7 @@ class DCMotorDrive(ServoDrive):
 # overhead costs more than the arithmetic.
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _fused_step(fused, angles, rates, setpoint, setpoint_rate, pid, v_ff, limit, out) -> bool:
     """out[:36] = fused @ [angles, rates, setpoint, setpoint_rate, pid, v_ff] and
     out[36:] = voltage * current; False (out unusable) if a voltage passes +/-limit or is
@@ -463,7 +459,7 @@ def _fused_step(fused, angles, rates, setpoint, setpoint_rate, pid, v_ff, limit,
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _mass_dependent_rows(mass, offset, v0, rates, damping, dt, voltage_per_rate,
                          back_emf_per_rate, resistance, rows) -> None:
     """Torque, voltage and current rows (18, 48) of the fused map for a mass matrix.

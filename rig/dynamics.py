@@ -84,7 +84,7 @@ def _mass_constants(geometry: PlatformGeometry) -> tuple[np.ndarray, np.ndarray]
     return body_inertia, horns
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _rotation_kernel(phi: float, theta: float, psi: float) -> np.ndarray:
     """R = Rz(psi) Ry(theta) Rx(phi) of one pose, as rig.kinematics.rotation_matrices."""
     cf, sf = math.cos(phi), math.sin(phi)
@@ -118,7 +118,7 @@ def servo_mass_matrix(
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _servo_mass_matrix(pose, angles, platform_anchors, base_anchors, horn_directions,
                        horn_length, home_height, rod_mass, body_inertia, shaft_inertias):
     # Compiled, with the 6x6 products written out: the servo loop asks for M every few

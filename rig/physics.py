@@ -355,8 +355,8 @@ class RigWorld:
 
     def _raise_unstable(self) -> None:
         state, settings = self.state, self.settings
-        linear, angular = state.platform_twist[:3], state.platform_twist[3:]
-        speed = float(np.linalg.norm(linear))
+        vx, vy, vz, *angular = state.platform_twist.tolist()
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)  # as the kernel computed it
         where = f"t = {state.time:.4f} s"
         if not np.all(np.isfinite(state._row)):
             raise PhysicsError(f"{where}: the simulation produced a non-finite state")
@@ -448,7 +448,7 @@ class RigWorld:
         self.close()
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _complete_and_check(row, anchors, home_height, max_loop_error, max_speed, max_rate):
     """Fill in a RigState row's derived readings and check it; compiled (every step).
 

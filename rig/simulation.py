@@ -2,7 +2,7 @@
 
 Pure orchestration: the world (rig.physics) does the physics, the drive
 (rig.actuators) the motors and control, and this module steps them together and keeps
-what each step measured, stacked into one array per field after the loop.
+what each step measured in preallocated arrays.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rig import dynamics, kinematics
-from rig.actuators import DriveTelemetry, ServoDrive
+from rig.actuators import ServoDrive
 from rig.errors import KinematicsError
 from rig.geometry import PlatformGeometry
 from rig.physics import RigState, RigWorld
@@ -105,11 +105,14 @@ def simulate(
     geometry, gravity = world.geometry, world.gravity
     rotor = world.settings.reflected_rotor_inertia
 
-    # one row per step from the state (its recorded fields) and one from the drive (its
-    # telemetry): both are new arrays every step, so the loop keeps references and the
-    # fields are split out after it
-    measured: list[np.ndarray] = []
-    electrical: list[np.ndarray] = []
+    # one row per step: the state's recorded fields, then the drive's voltage, current
+    # and power (its telemetry row less the torque); split into fields after the loop
+    state_width = world.state.row.size
+    voltage_at, current_at, power_at = (
+        slice(state_width + 6 * i, state_width + 6 * i + 6) for i in range(3)
+    )
+    rows = np.empty((steps, state_width + 18))
+    measured, electrical = rows[:, :state_width], rows[:, state_width:]
     setpoints, setpoint_rates = trajectory.angles, trajectory.rates
     accelerations = trajectory.accelerations
     if setpoint_source is not None:
@@ -136,27 +139,22 @@ def simulate(
             state.servo_angles, state.servo_rates, setpoints[k], setpoint_rates[k], feedforward
         )
         state = world.step(torques)
-        measured.append(state.row)
-        electrical.append(drive.telemetry.row)
+        measured[k] = state.row
+        electrical[k] = drive.telemetry.row[6:]
         if on_step is not None:
             on_step(k, state)
-    rows = np.array(measured, dtype=float).reshape(steps, world.state.row.size)
-    fields = {name: rows[:, where] for name, where in RigState.RECORDED}
-    # the drive's telemetry over the run: each field (6, steps)
-    telemetry = DriveTelemetry.of_row(
-        np.array(electrical, dtype=float).reshape(steps, DriveTelemetry.SIZE).T
-    )
+    fields = {name: rows[:, where].copy() for name, where in RigState.RECORDED}
     return SimulationRecord(
         t=trajectory.t + dt,
         setpoints=np.array(setpoints, dtype=float),
-        servo_angles=fields["servo_angles"].copy(),
-        servo_rates=fields["servo_rates"].copy(),
-        servo_torques=fields["servo_torques"].copy(),
-        motor_voltages=telemetry.voltage.T.copy(),
-        motor_currents=telemetry.current.T.copy(),
-        motor_power=telemetry.power.T.copy(),
-        platform_poses=fields["platform_pose"].copy(),
-        wrist_angles=fields["wrist_angles"].copy(),
-        loop_errors=fields["loop_error"].copy(),
-        tool_wrenches=fields["tool_wrench"].copy(),
+        servo_angles=fields["servo_angles"],
+        servo_rates=fields["servo_rates"],
+        servo_torques=fields["servo_torques"],
+        motor_voltages=rows[:, voltage_at].copy(),
+        motor_currents=rows[:, current_at].copy(),
+        motor_power=rows[:, power_at].copy(),
+        platform_poses=fields["platform_pose"],
+        wrist_angles=fields["wrist_angles"],
+        loop_errors=fields["loop_error"],
+        tool_wrenches=fields["tool_wrench"],
     )

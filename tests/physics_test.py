@@ -190,7 +190,7 @@ def test_reset_returns_to_home_with_every_loop_closed() -> None:
 
 def test_sensors_read_what_pybullet_reports() -> None:
     """Pose, wrist angles and loop-closure gap (filled in by a compiled kernel) against
-    PyBullet's own base state and link frames, during a tremor."""
+    PyBullet's own base state and the links' centres of mass, during a tremor."""
     checked = []
 
     def compare(k: int, state) -> None:
