@@ -45,7 +45,6 @@ import numpy as np
 from rig.devices import Device, DeviceType, Parameter, ToolState, resolve_parameters
 from rig.errors import ScenarioError
 from rig.hookspecs import hookimpl
-from rig.kinematics import euler_rate_matrix
 from rig.signals import AXES
 from rig.tremor_estimators import BMFLC, TremorEstimator, WFLCTracker
 
@@ -96,15 +95,14 @@ class ActiveOrthosis(Device):
         if self.estimator is None:
             self.estimator = self.make_estimator(dt)
             self._smoothing = 1.0 - math.exp(-2.0 * math.pi * self.bandwidth * dt)
-        rate_map = euler_rate_matrix(np.concatenate([np.zeros(3), state.wrist_angles]))[0]
-        rates = np.linalg.solve(rate_map, state.rotation @ state.imu_angular_rate)
+        rates = np.linalg.solve(state.rate_map, state.rotation @ state.imu_angular_rate)
         tremor = self.estimator.update(rates)
         if self.gain == 0.0:
             return np.zeros(6)
         command = np.clip(-self.gain * tremor * self.axes, -self.max_torque, self.max_torque)
         self.torque = self.torque + self._smoothing * (command - self.torque)
         self._power = float(self.torque @ rates)
-        return np.concatenate([np.zeros(3), np.linalg.solve(rate_map.T, self.torque)])
+        return state.wrench_of_wrist_torques(self.torque)
 
     def telemetry(self) -> dict[str, float]:
         return {"torque_nm": float(np.abs(self.torque).max()), "power_w": self._power}

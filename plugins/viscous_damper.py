@@ -18,7 +18,6 @@ import numpy as np
 from rig.devices import Device, DeviceType, Parameter, ToolState, resolve_parameters
 from rig.errors import ScenarioError
 from rig.hookspecs import hookimpl
-from rig.kinematics import euler_rate_matrix
 
 NAME = "viscous-damper"
 TYPE = DeviceType(
@@ -49,12 +48,9 @@ class ViscousDamper(Device):
     def wrench(self, state: ToolState, dt: float) -> np.ndarray:
         axis_torque = np.clip(-self.damping * state.wrist_rates, -self.max_torque,
                               self.max_torque)
-        # generalized torques Q = E^T T for a body torque T: T = E^-T Q
-        rate_map = euler_rate_matrix(np.concatenate([np.zeros(3), state.wrist_angles]))[0]
-        torque = np.linalg.solve(rate_map.T, axis_torque)
         self._torque = axis_torque
         self._power = float(axis_torque @ state.wrist_rates)
-        return np.concatenate([np.zeros(3), torque])
+        return state.wrench_of_wrist_torques(axis_torque)
 
     def telemetry(self) -> dict[str, float]:
         return {"torque_nm": float(np.abs(self._torque).max()), "power_w": self._power}

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from rig.errors import ScenarioError
+from rig.kinematics import euler_rate_matrix
 
 __all__ = ["Device", "DeviceType", "Parameter", "ToolState", "resolve_parameters"]
 
@@ -91,6 +92,16 @@ class ToolState:
     twist: np.ndarray = field(default_factory=lambda: np.zeros(6))
     imu_specific_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
     imu_angular_rate: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def rate_map(self) -> np.ndarray:
+        """E (3, 3) at the wrist angles: omega = E [abad', exfl', supr'], base frame."""
+        return euler_rate_matrix(np.concatenate([np.zeros(3), self.wrist_angles]))[0]
+
+    def wrench_of_wrist_torques(self, wrist_torques: np.ndarray) -> np.ndarray:
+        """The wrench (6,) [0; T] that applies torques (N m) about the three wrist axes: a
+        body torque T does the generalized work Q = E^T T, so T = E^-T Q."""
+        return np.concatenate([np.zeros(3), np.linalg.solve(self.rate_map.T, wrist_torques)])
 
 
 class Device(ABC):

@@ -498,3 +498,15 @@ def test_the_command_line_prints_the_failing_device_in_one_line(
     assert len(lines) == 1
     assert lines[0].startswith("tremor-rig: error: device plug-in 'faulty-device' failed at t =")
     assert (out / "unsuppressed" / "trajectory.csv").is_file()
+
+
+def test_wrist_torques_become_a_wrench_that_does_their_work() -> None:
+    """Q . q' = T . omega for every wrist rate: the body torque does the torques' work."""
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        state = ToolState(wrist_angles=rng.uniform(-0.5, 0.5, 3))
+        wrist_torques, wrist_rates = rng.normal(size=3), rng.normal(size=3)
+        wrench = state.wrench_of_wrist_torques(wrist_torques)
+        np.testing.assert_array_equal(wrench[:3], np.zeros(3))
+        assert wrench[3:] @ (state.rate_map @ wrist_rates) == pytest.approx(
+            wrist_torques @ wrist_rates, rel=1e-12, abs=1e-12)

@@ -12,7 +12,6 @@ import numpy as np
 from rig.devices import Device, DeviceType, Parameter, ToolState, resolve_parameters
 from rig.errors import ScenarioError
 from rig.hookspecs import hookimpl
-from rig.kinematics import euler_rate_matrix
 
 NAME = "constant-damper"
 TYPE = DeviceType(NAME, "the same viscous damping on every wrist axis (third-party example)",
@@ -29,9 +28,8 @@ class ConstantDamper(Device):
 
     def wrench(self, state: ToolState, dt: float) -> np.ndarray:
         axis_torque = -self.damping * state.wrist_rates
-        rate_map = euler_rate_matrix(np.concatenate([np.zeros(3), state.wrist_angles]))[0]
         self._torque = float(np.abs(axis_torque).max())
-        return np.concatenate([np.zeros(3), np.linalg.solve(rate_map.T, axis_torque)])
+        return state.wrench_of_wrist_torques(axis_torque)
 
     def telemetry(self) -> dict[str, float]:
         return {"torque_nm": self._torque}
