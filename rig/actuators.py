@@ -31,6 +31,7 @@ import numba
 import numpy as np
 
 from rig.control import PAPER_PID, PidGains
+from rig.rows import row_field
 
 __all__ = [
     "DCMotor",
@@ -146,16 +147,6 @@ class DCMotor:
         return speed, self.current(voltage, speed)
 
 
-def _telemetry_view(where: slice, doc: str) -> property:
-    def get(telemetry: DriveTelemetry) -> np.ndarray:
-        return telemetry.row[where]
-
-    def set_(telemetry: DriveTelemetry, value: np.ndarray) -> None:
-        telemetry.row[where] = value
-
-    return property(get, set_, doc=doc)
-
-
 class DriveTelemetry:
     """What the six servo drives did on the last step (SI units, each shape (6,)).
 
@@ -164,10 +155,10 @@ class DriveTelemetry:
 
     __slots__ = ("row",)
 
-    torque = _telemetry_view(slice(0, 6), "Joint torque, N m.")
-    voltage = _telemetry_view(slice(6, 12), "Motor voltage, V.")
-    current = _telemetry_view(slice(12, 18), "Armature current, A.")
-    power = _telemetry_view(slice(18, 24), "Electrical power V i, W (the ideal drive: tau w).")
+    torque = row_field("row", slice(0, 6), "Joint torque, N m.")
+    voltage = row_field("row", slice(6, 12), "Motor voltage, V.")
+    current = row_field("row", slice(12, 18), "Armature current, A.")
+    power = row_field("row", slice(18, 24), "Electrical power V i, W (the ideal drive: tau w).")
 
     def __init__(
         self,

@@ -24,6 +24,7 @@ import pybullet
 
 from rig.errors import PhysicsError
 from rig.geometry import PlatformGeometry
+from rig.rows import row_field
 from rig.signals import AXES
 from rig.urdf_model import LEG_FILE, PAPER_REFLECTED_ROTOR_INERTIA, PLATFORM_FILE, write_urdf
 
@@ -115,16 +116,6 @@ _TWIST, _ROD_ENDS, _QUATERNION = slice(34, 40), slice(40, 58), slice(58, 62)
 _ROW_SIZE = 62
 
 
-def _view(where: slice, doc: str) -> property:
-    def get(state: RigState) -> np.ndarray:
-        return state._row[where]
-
-    def set_(state: RigState, value: np.ndarray) -> None:
-        state._row[where] = value
-
-    return property(get, set_, doc=doc)
-
-
 class RigState:
     """What the sensors read after a step (SI units, base frame unless stated).
 
@@ -143,13 +134,14 @@ class RigState:
     __slots__ = ("_acceleration", "_physics_hz", "_previous", "_row", "loop_error", "time",
                  "worst_leg")
 
-    servo_angles = _view(_ANGLES, "Servo angles, rad (6,).")
-    servo_rates = _view(_RATES, "Servo rates, rad/s (6,).")
-    servo_torques = _view(_TORQUES, "Servo torques applied over the step, N m (6,).")
-    platform_pose = _view(_POSE, "Platform pose vs home [x, y, z, phi, theta, psi] (6,).")
-    platform_twist = _view(_TWIST, "Platform twist [v; omega] (6,).")
-    wrist_angles = _view(_WRIST, "Wrist angles abad, exfl, supr, rad (3,).")
-    tool_wrench = _view(_WRENCH, "Tool joint reaction wrench, platform frame (6,).")
+    servo_angles = row_field("_row", _ANGLES, "Servo angles, rad (6,).")
+    servo_rates = row_field("_row", _RATES, "Servo rates, rad/s (6,).")
+    servo_torques = row_field("_row", _TORQUES, "Servo torques applied over the step, N m (6,).")
+    platform_pose = row_field("_row", _POSE,
+                              "Platform pose vs home [x, y, z, phi, theta, psi] (6,).")
+    platform_twist = row_field("_row", _TWIST, "Platform twist [v; omega] (6,).")
+    wrist_angles = row_field("_row", _WRIST, "Wrist angles abad, exfl, supr, rad (3,).")
+    tool_wrench = row_field("_row", _WRENCH, "Tool joint reaction wrench, platform frame (6,).")
 
     def __init__(
         self,
