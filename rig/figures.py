@@ -78,6 +78,24 @@ def _unavailable(ax: Axes, text: str, *, shared_x: bool = False) -> None:
     ax.set_yticks([])
 
 
+def _axis_panels(
+    panels: Sequence[Axes | tuple[Axes, ...]],
+    available: Sequence[str],
+    *,
+    missing: str = "not available",
+    shared_x: bool = False,
+) -> Iterator[tuple[Axes | tuple[Axes, ...], str, str]]:
+    """(panel, axis, label) for each wrist axis in ``available``; the panels of the other
+    axes (one Axes or a tuple of them per axis, in AXES order) are marked as empty."""
+    for panel, axis in zip(panels, AXES, strict=True):
+        label = AXIS_LABELS[axis]
+        if axis in available:
+            yield panel, axis, label
+            continue
+        for ax in panel if isinstance(panel, tuple) else (panel,):
+            _unavailable(ax, f"{label}: {missing}", shared_x=shared_x)
+
+
 def _signals(
     t: np.ndarray,
     first: Mapping[str, np.ndarray | None],
@@ -155,11 +173,7 @@ def plot_time_overlay(
     t, _, present = _signals(t, reference, simulated, ("reference", "simulated"))
     with _figure(path, (10.0, 7.5)) as figure:
         axes = figure.subplots(len(AXES), 1, sharex=True)
-        for ax, axis in zip(axes, AXES, strict=True):
-            label = AXIS_LABELS[axis]
-            if axis not in present:
-                _unavailable(ax, f"{label}: not available", shared_x=True)
-                continue
+        for ax, axis, label in _axis_panels(axes, present, shared_x=True):
             ax.plot(t, np.degrees(reference[axis]), **_REFERENCE)
             ax.plot(t, np.degrees(simulated[axis]), **_SIMULATED)
             if settings.settle_s > 0:
@@ -193,11 +207,7 @@ def plot_spectra(
     t, rate_hz, present = _signals(t, reference, simulated, ("reference", "simulated"))
     with _figure(path, (10.0, 7.5)) as figure:
         axes = figure.subplots(len(AXES), 1, sharex=True)
-        for ax, axis in zip(axes, AXES, strict=True):
-            label = AXIS_LABELS[axis]
-            if axis not in present:
-                _unavailable(ax, f"{label}: not available", shared_x=True)
-                continue
+        for ax, axis, label in _axis_panels(axes, present, shared_x=True):
             _draw_spectra(ax, [
                 (*_spectrum_deg2(reference[axis], rate_hz, settings), _REFERENCE),
                 (*_spectrum_deg2(simulated[axis], rate_hz, settings), _SIMULATED),
@@ -233,11 +243,7 @@ def plot_scatter(
     with _figure(path, (13.0, 4.6)) as figure:
         axes = figure.subplots(1, len(AXES))
         points = None
-        for ax, axis in zip(axes, AXES, strict=True):
-            label = AXIS_LABELS[axis]
-            if axis not in present:
-                _unavailable(ax, f"{label}: not available")
-                continue
+        for ax, axis, label in _axis_panels(axes, present):
             x = np.degrees(np.asarray(reference[axis], dtype=float))
             y = np.degrees(np.asarray(simulated[axis], dtype=float))
             points = ax.scatter(x[::stride], y[::stride], c=t[::stride], cmap="viridis",
@@ -350,13 +356,9 @@ def plot_bode(response: FrequencyResponse, path: str | Path, *, title: str | Non
     frequencies = response.frequencies
     with _figure(path, (13.0, 6.5)) as figure:
         axes = figure.subplots(2, len(AXES), sharex="col")
-        for column, axis in enumerate(AXES):
-            gain_ax, phase_ax = axes[0, column], axes[1, column]
-            label = AXIS_LABELS[axis]
-            if axis not in response.axes:
-                _unavailable(gain_ax, f"{label}: not measured")
-                _unavailable(phase_ax, f"{label}: not measured")
-                continue
+        columns = list(zip(axes[0], axes[1], strict=True))
+        for (gain_ax, phase_ax), axis, label in _axis_panels(columns, response.axes,
+                                                               missing="not measured"):
             gain_ax.axhspan(-GAIN_TOLERANCE_DB, GAIN_TOLERANCE_DB, color="0.88", zorder=0,
                             label=f"target ±{GAIN_TOLERANCE_DB:g} dB")
             phase_ax.axhspan(-PHASE_LAG_LIMIT_DEG, 0.0, color="0.88", zorder=0,
@@ -422,13 +424,8 @@ def plot_suppression(
     t, rate_hz, present = _signals(t, unsuppressed, suppressed, ("unsuppressed", "suppressed"))
     with _figure(path, (13.0, 7.5)) as figure:
         axes = figure.subplots(len(AXES), 2, gridspec_kw={"width_ratios": [1.6, 1.0]})
-        for row, axis in enumerate(AXES):
-            time_ax, spectrum_ax = axes[row]
-            label = AXIS_LABELS[axis]
-            if axis not in present:
-                _unavailable(time_ax, f"{label}: not available")
-                _unavailable(spectrum_ax, f"{label}: not available")
-                continue
+        rows = [tuple(row) for row in axes]
+        for (time_ax, spectrum_ax), axis, label in _axis_panels(rows, present):
             time_ax.plot(t, np.degrees(unsuppressed[axis]), **_UNSUPPRESSED)
             time_ax.plot(t, np.degrees(suppressed[axis]), **_SUPPRESSED)
             time_ax.set_ylabel(f"{label} (deg)")
