@@ -442,7 +442,7 @@ def plot_suppression(
                 f"{label}: tremor-band power {-reduction:+.1f} dB" if reduction is not None
                 else f"{label}: no tremor to suppress", fontsize="medium"
             )
-        axes[0, 0].legend(loc="upper right", fontsize="small")
+        _legend(axes[:, 0])
         axes[-1, 0].set_xlabel("time (s)")
         axes[-1, 1].set_xlabel("frequency (Hz)")
         if title:

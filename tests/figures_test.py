@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -88,3 +89,15 @@ def test_bad_inputs_raise_and_write_nothing(call, match: str, tmp_path: Path) ->
     with pytest.raises(MetricsError, match=match):
         call(path)
     assert not path.exists()
+
+
+def test_every_plot_keeps_its_legend_when_the_first_axis_is_missing(tmp_path: Path) -> None:
+    """The bundled phone recordings have no abad: the legend moves to the next panel
+    (matplotlib warns when a legend finds no labelled lines)."""
+    no_abad = {"abad": None, "exfl": REFERENCE["exfl"], "supr": None}
+    reduced = {"abad": None, "exfl": 0.5 * REFERENCE["exfl"], "supr": None}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        figures.plot_time_overlay(T, no_abad, reduced, tmp_path / "time.png")
+        figures.plot_spectra(T, no_abad, reduced, tmp_path / "spectra.png")
+        figures.plot_suppression(T, no_abad, reduced, tmp_path / "suppression.png")
