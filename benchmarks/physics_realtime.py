@@ -80,8 +80,8 @@ def main() -> None:
     pairs = np.array(loop_times) / np.array(replay_times)  # each repeat's own ratio
     print(f"  loop / (step + torques)     {loop / replay:7.3f}   "
           f"(loop overhead {1e6 * (loop - replay) / steps:5.1f} us/step; repeat by repeat "
-          f"{pairs.min():.3f}-{pairs.max():.3f}, median {np.median(pairs):.3f})")
-    print(f"  loop / bare step            {loop / bare:7.3f}   (target <= 1.5)")
+          f"{pairs.min():.3f}-{pairs.max():.3f}, median {np.median(pairs):.3f}; target <= 1.5)")
+    print(f"  loop / unpowered step       {loop / bare:7.3f}")
     print("  (unpowered, the falling rig costs the constraint solver more iterations than the "
           "tracked motion: compare the loop with 'stepSimulation + torques')")
     print(f"  worst loop-closure error    {1e3 * record.loop_errors.max():7.4f} mm")
