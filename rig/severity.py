@@ -24,9 +24,12 @@ Assumptions, stated because the scale does not say them:
 - "Amplitude" is the peak-to-peak excursion of the fingertips, at one hand length from
   the wrist's centre of rotation. The excursion d of a point at distance L turned through
   an angle range delta is the chord d = 2 L sin(delta / 2).
-- The peak-to-peak angle is 2 sqrt(2) times the RMS of the tremor-band rotation (exact
-  for a sinusoid), so a rating becomes an RMS angle that `rig.transforms` scales the
-  tremor band to.
+- The scale rates the *maximal* amplitude seen (Goetz et al. 2008: "... in maximal
+  amplitude"), not a typical one, so `rig.transforms` scales the tremor band until its
+  largest rotation (`rig.transforms.tremor_peak`, away from the ends) is half the rating's
+  peak-to-peak angle. A recording's tremor comes in bursts, so its RMS at a rating is
+  below that of a steady sinusoid with the same excursion (peak-to-peak / 2 sqrt 2),
+  which is given as `sinusoid_rms_rad` for comparison.
 - Default hand length 182.5 mm: the mean of the British adult medians, men 190 mm and
   women 175 mm (wrist crease to the tip of the middle finger; Pheasant & Haslegrave,
   "Bodyspace", 3rd ed., CRC Press 2006, hand-length table). The wrist's centre of
@@ -82,8 +85,8 @@ class SeverityAmplitude:
         Wrist centre to fingertip, m.
     peak_to_peak_rad : float
         The wrist rotation that gives the excursion at the fingertip.
-    rms_rad : float
-        RMS of the tremor-band rotation (peak-to-peak / 2 sqrt 2).
+    sinusoid_rms_rad : float
+        RMS of a steady sinusoid with that excursion (peak-to-peak / 2 sqrt 2).
     """
 
     rating: float
@@ -93,7 +96,7 @@ class SeverityAmplitude:
     excursion_m: float
     hand_length_m: float
     peak_to_peak_rad: float
-    rms_rad: float
+    sinusoid_rms_rad: float
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready values, units in the key names."""
@@ -105,7 +108,7 @@ class SeverityAmplitude:
             "excursion_peak_to_peak_cm": 100.0 * self.excursion_m,
             "hand_length_mm": 1e3 * self.hand_length_m,
             "wrist_peak_to_peak_deg": math.degrees(self.peak_to_peak_rad),
-            "tremor_rms_deg": math.degrees(self.rms_rad),
+            "sinusoid_rms_deg": math.degrees(self.sinusoid_rms_rad),
         }
 
 
@@ -167,5 +170,5 @@ def rating_amplitude(
         excursion_m=excursion,
         hand_length_m=hand_length_m,
         peak_to_peak_rad=peak_to_peak,
-        rms_rad=peak_to_peak * _RMS_PER_PEAK_TO_PEAK,
+        sinusoid_rms_rad=peak_to_peak * _RMS_PER_PEAK_TO_PEAK,
     )

@@ -17,7 +17,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -41,6 +41,7 @@ __all__ = [
     "scale_tremor_band",
     "shift",
     "tremor_band",
+    "tremor_peak",
     "tremor_rms",
 ]
 
@@ -237,6 +238,17 @@ def tremor_rms(motion: WristMotion) -> float:
     return float(np.sqrt(np.mean(np.sum(angles**2, axis=1))))
 
 
+def tremor_peak(motion: WristMotion) -> float:
+    """Largest rotation magnitude over time, sqrt(sum of the available axes' squares), rad.
+
+    Of a zero-mean tremor band this is half its largest peak-to-peak excursion: exact for
+    a sinusoid on any mix of axes in phase, and the ellipse's semi-major axis when they are
+    out of phase (an asymmetric waveform, with strong harmonics, makes it a slight
+    over-estimate of the half excursion)."""
+    angles = motion.as_array(unavailable=0.0)
+    return float(np.sqrt(np.max(np.sum(angles**2, axis=1))))
+
+
 TREMOR_EDGE_S = 1.0
 """At each end of a motion, the span left out of the tremor amplitude and over which a
 change of the tremor band fades in and out (see `scale_tremor_band`)."""
@@ -257,16 +269,19 @@ def _edge_taper(n: int, rate_hz: float) -> tuple[np.ndarray, slice]:
 
 def scale_tremor_band(
     motion: WristMotion,
-    rms_rad: float,
+    amplitude_rad: float,
     band_hz: tuple[float, float] = TREMOR_BAND_HZ,
+    measure: Literal["rms", "peak"] = "rms",
 ) -> tuple[WristMotion, dict[str, Any]]:
-    """Scale the tremor band to an RMS rotation of ``rms_rad``; the rest is unchanged.
+    """Scale the tremor band to an amplitude of ``amplitude_rad``; the rest is unchanged.
 
     The tremor band T is `tremor_band` of the motion and its amplitude is `tremor_rms`
-    (all available axes together; their proportions are kept), measured without the
+    (``measure="rms"``) or `tremor_peak` (``measure="peak"``: the largest rotation, half
+    the largest peak-to-peak excursion), all available axes together (their proportions
+    are kept), measured without the
     first and last `TREMOR_EDGE_S`, where the zero-phase filter's start-up transients
     (from the padding of a large voluntary movement) sit. The result is
-    ``motion + (k - 1) w T``, ``k = rms_rad / rms(T)``, with w a raised cosine from 0 at
+    ``motion + (k - 1) w T``, ``k = amplitude_rad / amplitude(T)``, with w a raised cosine from 0 at
     each end to 1 after `TREMOR_EDGE_S` (so those transients are not amplified): away
     from the ends the tremor band has the asked amplitude and what lies outside it (the
     voluntary motion) is the input's.
@@ -274,7 +289,8 @@ def scale_tremor_band(
     Returns
     -------
     (WristMotion, dict)
-        The motion and a report: band, filter, RMS before and after (deg), factor k.
+        The motion and a report: band, filter, RMS and largest rotation of the tremor band
+        before and after (deg), factor k.
 
     Raises
     ------
@@ -282,18 +298,24 @@ def scale_tremor_band(
         For a negative or non-finite amplitude, or a motion without tremor-band content
         to scale (RMS under 1e-5 of the motion's) when a non-zero amplitude is asked for.
     """
-    if not (math.isfinite(rms_rad) and rms_rad >= 0):
-        raise ScenarioError(f"tremor amplitude: RMS must be >= 0, got {math.degrees(rms_rad)!r}")
+    if not (math.isfinite(amplitude_rad) and amplitude_rad >= 0):
+        raise ScenarioError(
+            f"tremor amplitude: {'RMS' if measure == 'rms' else 'peak'} must be >= 0, "
+            f"got {math.degrees(amplitude_rad)!r}"
+        )
     band = tremor_band(motion, band_hz)
     weights, interior = _edge_taper(motion.n_samples, motion.rate_hz)
-    before = tremor_rms(_slice(band, interior))
+    inner_band = _slice(band, interior)
+    rms_before = tremor_rms(inner_band)
+    peak_before = tremor_peak(inner_band)
     total = tremor_rms(_slice(motion, interior))
-    if rms_rad > 0 and not before > 1e-5 * total:
+    if amplitude_rad > 0 and not rms_before > 1e-5 * total:
         raise ScenarioError(
             f"tremor amplitude: the motion has no tremor in {band_hz[0]:g}-{band_hz[1]:g} Hz "
-            f"(RMS {math.degrees(before):.3g} deg) to scale"
+            f"(RMS {math.degrees(rms_before):.3g} deg) to scale"
         )
-    factor = rms_rad / before if before > 0 else 0.0
+    before = rms_before if measure == "rms" else peak_before
+    factor = amplitude_rad / before if before > 0 else 0.0
     scaled = motion.replace(**{
         name: getattr(motion, name) + (factor - 1.0) * weights * getattr(band, name)
         for name in motion.available_axes
@@ -303,8 +325,12 @@ def scale_tremor_band(
         "filter": "zero-phase Butterworth band-pass, order 4 each way (sosfiltfilt)",
         "edge_taper_s": TREMOR_EDGE_S if interior.stop - interior.start < motion.n_samples
         else 0.0,
-        "tremor_rms_before_deg": math.degrees(before),
-        "tremor_rms_deg": math.degrees(rms_rad),
+        "measure": measure,
+        "tremor_rms_before_deg": math.degrees(rms_before),
+        "tremor_rms_deg": math.degrees(amplitude_rad if measure == "rms" else factor * rms_before),
+        "tremor_peak_before_deg": math.degrees(peak_before),
+        "tremor_peak_deg": math.degrees(amplitude_rad if measure == "peak"
+                                        else factor * peak_before),
         "factor": factor,
         "axes": list(motion.available_axes),
     }
@@ -426,7 +452,8 @@ def apply_transforms_with_report(
             elif name == "severity_updrs":
                 rating, hand_length = _severity_arguments(value, label)
                 severity = rating_amplitude(rating, hand_length)
-                motion, report = scale_tremor_band(motion, severity.rms_rad)
+                motion, report = scale_tremor_band(motion, severity.peak_to_peak_rad / 2.0,
+                                                   measure="peak")
                 reports.append({"index": index, "transform": name,
                                 "severity": severity.to_dict(), **report})
             else:

@@ -350,12 +350,13 @@ def test_crop_replays_the_longest_reachable_stretch(tmp_path: Path) -> None:
 
 
 def _bundled_run(tmp_path: Path, relative: str, format: str, transforms: list,
-                 **recording) -> dict:
+                 duration_s: float = 2.6, rig: dict | None = None, **recording) -> dict:
     scenario = parse_scenario({
-        "name": "bundled", "duration_s": 2.6,
+        "name": "bundled", "duration_s": duration_s,
         "input": {"recording": {"path": relative, "format": format, **recording},
                   "transforms": transforms},
         "outputs": {"rerun": "off", "figures": False},
+        **({"rig": rig} if rig else {}),
     })
     return run_scenario(scenario, DATA_DIR, tmp_path / "out", rerun="off")
 
@@ -369,37 +370,34 @@ def test_every_bundled_recording_replays_its_tremor_band(tmp_path, relative, for
     assert all(entry is None or entry["pearson_r"] > 0 for entry in axes.values())
 
 
-@pytest.mark.parametrize("rating", [1, 2, 3])
+@pytest.mark.parametrize("rating", [1, 2, 3, 4])
 @pytest.mark.parametrize(("relative", "format"), BUNDLED, ids=[b[0].split("/")[1] for b in
                                                                BUNDLED])
 def test_every_bundled_recording_replays_at_severity(tmp_path, relative, format,
                                                      rating) -> None:
-    summary = _bundled_run(tmp_path, relative, format, [{"severity_updrs": rating}])
+    """On the paper rig, but the phone recordings at 4 on a rig with 36 mm horns (below)."""
+    rig = {"geometry": {"horn_length_mm": 36.0}} if (rating, format) == (4, "pdkit") else None
+    summary = _bundled_run(tmp_path, relative, format, [{"severity_updrs": rating}], rig=rig)
     (entry,) = summary["input"]["transforms"]
     assert entry["severity"]["category"] == rating
     for axis in summary["runs"]["unsuppressed"]["axes"].values():
         assert axis is None or axis["pearson_r"] >= 0.99
 
 
-def test_severity_4_is_beyond_the_simulated_rig(tmp_path) -> None:
-    """17.8 cm at the fingertip (58 deg peak to peak) is out of the paper rig's reach; with
-    clip the poses are reachable but the rig cannot follow them: one clear line."""
-    from rig.errors import PhysicsError
-
+def test_the_largest_severity_4_burst_needs_longer_horns(tmp_path) -> None:
+    """The left-hand phone recording at severity 4: its largest burst (29 deg, at 1.58 s,
+    with the posture under it) is beyond the paper rig's 24 mm horns, and the run stops
+    naming the time and the leg; on a rig with 36 mm horns it replays."""
     relative, format = BUNDLED[0]
-    with pytest.raises(KinematicsError, match="out of reach"):
+    with pytest.raises(KinematicsError, match=r"t = 1\.5\d+ s: wrist pose out of reach"):
         _bundled_run(tmp_path, relative, format, [{"severity_updrs": 4}])
-    with pytest.raises(PhysicsError, match="loop-closure error"):
-        scenario = parse_scenario({
-            "name": "bundled", "duration_s": 2.6,
-            "input": {"recording": {"path": relative, "format": format},
-                      "transforms": [{"severity_updrs": 4}]},
-            "replay": {"on_unreachable": "clip"},
-            "outputs": {"rerun": "off", "figures": False},
-        })
-        run_scenario(scenario, DATA_DIR, tmp_path / "clip", rerun="off")
-
-
+    summary = _bundled_run(tmp_path, relative, format, [{"severity_updrs": 4}],
+                           rig={"geometry": {"horn_length_mm": 36.0}})
+    (entry,) = summary["input"]["transforms"]
+    assert entry["tremor_peak_deg"] == pytest.approx(
+        entry["severity"]["wrist_peak_to_peak_deg"] / 2)
+    for axis in summary["runs"]["unsuppressed"]["axes"].values():
+        assert axis is None or axis["pearson_r"] >= 0.99
 
 
 def test_the_documented_example_runs(tmp_path) -> None:

@@ -52,6 +52,20 @@ def _fit(t: np.ndarray, angles: np.ndarray, frequency_hz: float) -> float:
     return float(np.hypot(coefficients[0], coefficients[len(frequencies)]))
 
 
+def _largest_rotation(t: np.ndarray, out: WristMotion, frequency_hz: float) -> float:
+    """Semi-major axis of the ellipse the fitted sinusoid at ``frequency_hz`` traces in
+    the rotation vector's space: the largest rotation it reaches (SVD of the per-axis sine
+    and cosine coefficients, fitted as `_fit` does)."""
+    middle = slice(t.size // 5, -t.size // 5)
+    frequencies = [frequency_hz, *({TREMOR_HZ, VOLUNTARY_HZ} - {frequency_hz})]
+    w = 2 * np.pi * np.outer(t[middle], frequencies)
+    design = np.column_stack([np.sin(w), np.cos(w), np.ones(w.shape[0])])
+    columns = np.column_stack([out.axis(name)[middle] for name in AXES])
+    coefficients, *_ = np.linalg.lstsq(design, columns, rcond=None)
+    ellipse = coefficients[[0, len(frequencies)], :]  # 2 x 3: sine and cosine parts
+    return float(np.linalg.svd(ellipse, compute_uv=False)[0])
+
+
 def test_category_edges_are_the_scale_text() -> None:
     """MDS-UPDRS 3.15 / 3.17: slight < 1 cm <= mild < 3 cm <= moderate < 10 cm <= severe."""
     for rating, edge_cm in ((1.5, 1.0), (2.5, 3.0), (3.5, 10.0)):
@@ -62,7 +76,7 @@ def test_category_edges_are_the_scale_text() -> None:
     excursions_cm = [100 * rating_amplitude(n).excursion_m for n in (1, 2, 3, 4)]
     assert 0 < excursions_cm[0] < 1 <= excursions_cm[1] < 3 <= excursions_cm[2] < 10
     assert excursions_cm[3] >= 10
-    assert rating_amplitude(0).rms_rad == 0.0
+    assert rating_amplitude(0).sinusoid_rms_rad == 0.0
 
 
 def test_integer_rating_is_the_geometric_centre_of_its_category() -> None:
@@ -117,8 +131,30 @@ def test_severity_leaves_the_voluntary_motion_alone() -> None:
         assert _fit(out.t, after, TREMOR_HZ) / _fit(motion.t, before, TREMOR_HZ) == \
             pytest.approx(_fit(out.t, out.exfl, TREMOR_HZ) / _fit(motion.t, motion.exfl,
                                                                   TREMOR_HZ), rel=1e-3)
-    total = math.hypot(*tremor_rms)
-    assert total == pytest.approx(rating_amplitude(3).rms_rad, rel=5e-3)
+    # the scale rates the largest excursion: the tremor's ellipse reaches half of it
+    assert _largest_rotation(out.t, out, TREMOR_HZ) == pytest.approx(
+        rating_amplitude(3).peak_to_peak_rad / 2, rel=5e-3)
+    # the axes are out of phase: the ellipse's minor axis adds to the RMS, not the peak
+    assert math.hypot(*tremor_rms) > 1.05 * rating_amplitude(3).sinusoid_rms_rad
+
+
+def test_severity_sets_the_largest_excursion_of_a_bursty_tremor() -> None:
+    """Tremor in bursts (a 5 Hz sine under a slow Gaussian envelope, peak 1 at t = 10 s):
+    the rating's excursion is the largest one, so the bursts' peak is set, and the RMS is
+    the envelope's RMS times that of a sine (independent of the transform's code)."""
+    t = np.arange(round(20.0 * RATE)) / RATE
+    envelope = np.exp(-0.5 * ((t - 10.0) / 2.0) ** 2)
+    motion = WristMotion(t=t, abad=None, exfl=np.radians(3.0) * envelope *
+                         np.sin(2 * np.pi * TREMOR_HZ * t), supr=None)
+    out, (report,) = transforms.apply_transforms_with_report(motion, [{"severity_updrs": 3}])
+    expected = rating_amplitude(3)
+    middle = (t > 1.0) & (t < 19.0)
+    peak_to_peak = out.exfl[middle].max() - out.exfl[middle].min()
+    assert peak_to_peak == pytest.approx(expected.peak_to_peak_rad, rel=2e-3)
+    window_rms = np.sqrt(np.mean(envelope[middle] ** 2)) / math.sqrt(2)
+    assert math.radians(report["tremor_rms_deg"]) == pytest.approx(
+        expected.peak_to_peak_rad / 2 * window_rms, rel=2e-2)
+    assert report["measure"] == "peak"
 
 
 def test_tremor_amplitude_sets_the_rms_of_the_tremor_band() -> None:
@@ -190,5 +226,7 @@ def test_a_run_writes_the_severity_to_metrics_json(tmp_path) -> None:
     assert entry["severity"]["category_name"] == "mild"
     assert entry["severity"]["hand_length_mm"] == 170
     expected = rating_amplitude(2, 0.170)
-    assert entry["tremor_rms_deg"] == pytest.approx(math.degrees(expected.rms_rad))
+    assert entry["tremor_peak_deg"] == pytest.approx(math.degrees(expected.peak_to_peak_rad) / 2)
+    assert entry["severity"]["wrist_peak_to_peak_deg"] == pytest.approx(
+        math.degrees(expected.peak_to_peak_rad))
     assert written["runs"]["unsuppressed"]["axes"]["exfl"]["pearson_r"] > 0.99
