@@ -37,10 +37,16 @@ from scipy.linalg import expm
 
 from rig.control import PAPER_PID, PidGains
 from rig.digital_control import DigitalSettings, SampledPid
-from rig.electromechanics import ArmatureParameters, ElectromechanicalStep, free_step
+from rig.electromechanics import (
+    ArmatureParameters,
+    ElectromechanicalStep,
+    StepSolution,
+    free_step,
+)
 from rig.rows import row_field
 
 __all__ = [
+    "ArmatureDrive",
     "DCMotor",
     "DCMotorDrive",
     "DigitalDCMotorDrive",
@@ -70,6 +76,8 @@ class DCMotor:
         The drivetrain's non-idealities at the horn, all off by default (the paper's
         motor): eta (0-1], b_v (N m s/rad), tau_c (N m) regularized below v_s (rad/s);
         see rig.electromechanics.ArmatureParameters.
+    current_limit
+        The driver's limit on the step-average armature current, A (default none).
     """
 
     resistance: float = 1.0012
@@ -83,8 +91,11 @@ class DCMotor:
     viscous_friction: float = 0.0
     coulomb_friction: float = 0.0
     stiction_speed: float = 1e-3
+    current_limit: float = math.inf
 
     def __post_init__(self) -> None:
+        if not (self.current_limit > 0.0):
+            raise ValueError(f"motor: current_limit must be > 0, got {self.current_limit!r}")
         if not (0.0 < self.gear_efficiency <= 1.0):
             raise ValueError(f"motor: gear_efficiency must be in (0, 1], got "
                              f"{self.gear_efficiency!r}")
@@ -111,13 +122,15 @@ class DCMotor:
             self.resistance, self.inductance, self.torque_constant, self.gear_ratio,
             self.rotor_damping, self.supply_voltage, gear_efficiency=self.gear_efficiency,
             viscous_friction=self.viscous_friction, coulomb_friction=self.coulomb_friction,
-            stiction_speed=self.stiction_speed)
+            stiction_speed=self.stiction_speed, current_limit=self.current_limit)
 
     def describe(self) -> dict[str, Any]:
         """The motor's figures for metrics.json (unit-suffixed keys)."""
         return {"supply_v": self.supply_voltage, "gear_efficiency": self.gear_efficiency,
                 "viscous_friction_nms_per_rad": self.viscous_friction,
                 "coulomb_friction_nm": self.coulomb_friction,
+                "current_limit_a": (self.current_limit if math.isfinite(self.current_limit)
+                                    else None),
                 "stall_torque_nm": self.stall_torque, "no_load_speed_radps": self.no_load_speed}
 
     @property
@@ -256,16 +269,6 @@ class ServoDrive(ABC):
         self._mass_matrix = np.array(mass_matrix, dtype=float)
         self._steps.clear()
 
-    def _load_estimate(self, rates: np.ndarray) -> np.ndarray | None:
-        """The torque the rest of the rig put on the horns over the last step (gravity,
-        devices), M (w measured - w the drive's step predicted) / dt, for drives whose
-        friction must hold against it; None with no Coulomb friction or no last step."""
-        predicted = getattr(self, "_predicted_rates", None)
-        if predicted is None or not getattr(self, "_electro", None) or \
-                not self._electro.has_coulomb_friction:
-            return None
-        return self._mass_matrix @ (rates - predicted) / self.dt
-
     def _step_maps(self, damping: np.ndarray, key: bytes) -> tuple[np.ndarray, np.ndarray]:
         """(Phi, G) for a damping: w' = w_inf + Phi (w - w_inf), tau = G (w - w_inf)."""
         maps = self._steps.get(key)
@@ -353,7 +356,53 @@ class IdealDrive(ServoDrive):
         return torque
 
 
-class DCMotorDrive(ServoDrive):
+class ArmatureDrive(ServoDrive):
+    """Base of the drives whose motor is solved by the exact step (rig.electromechanics):
+    holds the motor, its step and the step's state (armature currents, the last step's
+    modes and predicted rates), reset in one place."""
+
+    def __init__(self, dt: float, motor: DCMotor | None, rate_gain: float) -> None:
+        super().__init__(dt)
+        self.motor = motor or DCMotor()
+        self._electro = ElectromechanicalStep(self.motor.armature, dt, rate_gain)
+
+    def reset(self, angles: np.ndarray) -> None:
+        super().reset(angles)
+        self._current = np.zeros(6)
+        self._modes = np.zeros(6, dtype=np.int64)
+        self._friction_modes = np.zeros(6, dtype=np.int64)
+        self._predicted_rates: np.ndarray | None = None
+        self._any_limited = self._electro.has_coulomb_friction  # friction: always solved
+
+    def set_mass_matrix(self, mass_matrix: np.ndarray) -> None:
+        super().set_mass_matrix(mass_matrix)
+        self._electro.set_mass_matrix(mass_matrix)
+
+    def _load_estimate(self, rates: np.ndarray) -> np.ndarray | None:
+        """The torque the rest of the rig put on the horns over the last step (gravity,
+        devices), M (w measured - w the drive's step predicted) / dt, for drives whose
+        friction must hold against it; None with no Coulomb friction or no last step."""
+        if self._predicted_rates is None or not self._electro.has_coulomb_friction:
+            return None
+        return self._mass_matrix @ (rates - self._predicted_rates) / self.dt
+
+    def _solve_limited(self, rates: np.ndarray, law_voltage: np.ndarray) -> StepSolution:
+        """The step with the active set of limited servos (rig.electromechanics); keeps
+        its modes, predicted rates, end current and telemetry for the next step."""
+        solution = self._electro.solve(rates, self._current, law_voltage, self._modes,
+                                       self.steps * self.dt, self._friction_modes,
+                                       self._load_estimate(rates))
+        self._modes, self._friction_modes = solution.modes, solution.friction_modes
+        self._predicted_rates = solution.end_speed
+        self._any_limited = bool(solution.modes.any()) or self._electro.has_coulomb_friction
+        self._current = solution.end_current
+        self.telemetry = DriveTelemetry.of_row(np.concatenate((
+            solution.torque, solution.voltage, solution.current,
+            solution.voltage * solution.current)))
+        return solution
+
+
+class DCMotorDrive(ArmatureDrive):
     """The paper's servo: a DC motor (Table 2) whose voltage a PID sets (Kp 20, Ki 4, Kd 8).
 
     ``controller = "continuous"``: the paper's Simulink PID, integrated implicitly with no
@@ -373,20 +422,17 @@ class DCMotorDrive(ServoDrive):
         self, dt: float, motor: DCMotor | None = None, gains: PidGains = PAPER_PID,
         feedforward: bool = False,
     ) -> None:
-        super().__init__(dt)
-        self.motor = motor or DCMotor()
+        tf = gains.derivative_filter_s
+        self._beta = tf / (tf + dt)
+        self._gamma = gains.kd / (tf + dt)
+        self._rate_gain = (gains.kp + self._gamma) * dt
+        super().__init__(dt, motor, self._rate_gain)
         self.gains = gains
         # with feed-forward, the servo loop supplies the torque the known trajectory needs
         # (gravity + M s''); the drive adds the voltage for it and for the back-EMF of
         # the setpoint rate, V_ff = (tau_ff + c s') / k_m, to the PID's voltage
         self.wants_feedforward = feedforward
         self._no_feedforward = np.zeros(6)
-        tf = gains.derivative_filter_s
-        self._beta = tf / (tf + dt)
-        self._gamma = gains.kd / (tf + dt)
-        self._rate_gain = (gains.kp + self._gamma) * dt
-        self._electro = ElectromechanicalStep(self.motor.armature, dt, self._rate_gain)
-        self._current_reach = math.inf  # R I_max: no current limit is exposed yet
         self._fused: np.ndarray | None = None
         self._pid_rows, self._law_rows = self._mass_free_maps()
         self.reset(np.zeros(6))
@@ -394,15 +440,9 @@ class DCMotorDrive(ServoDrive):
     def reset(self, angles: np.ndarray) -> None:
         super().reset(angles)
         self._pid = np.zeros(18)  # [filtered derivative, integral, last error]
-        self._current = np.zeros(6)
-        self._modes = np.zeros(6, dtype=np.int64)
-        self._friction_modes = np.zeros(6, dtype=np.int64)
-        self._predicted_rates: np.ndarray | None = None
-        self._any_limited = self._electro.has_coulomb_friction  # friction: always solved
 
     def set_mass_matrix(self, mass_matrix: np.ndarray) -> None:
         super().set_mass_matrix(mass_matrix)
-        self._electro.set_mass_matrix(mass_matrix)
         self._fused = None
 
     def describe(self) -> dict[str, Any]:
@@ -453,8 +493,7 @@ class DCMotorDrive(ServoDrive):
             inputs = np.concatenate((angles, rates, setpoint, setpoint_rate, self._pid, v_ff,
                                      self._current))
             motor = self.motor
-            if free_step(self._fused, inputs, motor.supply_voltage, self._current_reach,
-                         motor.back_emf_per_rate, out):
+            if free_step(self._fused, inputs, motor.supply_voltage, motor.current_limit, out):
                 self._pid = out[:18]
                 self._current = out[30:36]
                 torque, current, voltage = out[18:24], out[24:30], out[42:48]
@@ -477,21 +516,12 @@ class DCMotorDrive(ServoDrive):
         v0 = (gains.kp + self._gamma) * predicted + gains.ki * integral + (
             self._beta * derivative - self._gamma * error
         ) + v_ff
-        solution = self._electro.solve(rates, self._current, v0, self._modes,
-                                       self.steps * self.dt, self._friction_modes,
-                                       self._load_estimate(rates))
-        self._modes, self._friction_modes = solution.modes, solution.friction_modes
-        self._predicted_rates = solution.end_speed
-        self._any_limited = bool(solution.modes.any()) or self._electro.has_coulomb_friction
+        solution = self._solve_limited(rates, v0)
         self.limited_steps += solution.modes != 0
-        self._current = solution.end_current
-        self.telemetry = DriveTelemetry.of_row(np.concatenate((
-            solution.torque, solution.voltage, solution.current,
-            solution.voltage * solution.current)))
         return solution.torque
 
 
-class DigitalDCMotorDrive(ServoDrive):
+class DigitalDCMotorDrive(ArmatureDrive):
     """The DC servo as built: a digital PID (rig.digital_control) drives the DC motor.
 
     ``controller = "digital"``. Every ``control_hz`` period the sampled PID reads the
@@ -508,34 +538,25 @@ class DigitalDCMotorDrive(ServoDrive):
         self, dt: float, motor: DCMotor | None = None, gains: PidGains = PAPER_PID,
         settings: DigitalSettings | None = None, gains_source: str = "pid",
     ) -> None:
-        super().__init__(dt)
+        super().__init__(dt, motor, 0.0)
         settings = settings or DigitalSettings()
-        self.motor = motor or DCMotor()
         self.gains = gains
         self.gains_source = gains_source  # "tuned" (rig.control.digital_pid) or "pid"
         self.settings = settings
         self.steps_per_period = settings.steps_per_period(1.0 / dt)
         self.pid = SampledPid(gains, settings, self.motor.supply_voltage)
-        self._electro = ElectromechanicalStep(self.motor.armature, dt, 0.0)
-        self._current_reach = math.inf  # R I_max: no current limit is exposed yet
         self._step_matrix: np.ndarray | None = None
         self.reset(np.zeros(6))
 
     def reset(self, angles: np.ndarray) -> None:
         super().reset(angles)
         self.pid.reset()
-        self._current = np.zeros(6)
         self._held = np.zeros(6)
         self._held_at_supply = np.zeros(6, dtype=np.int64)
         self._any_at_supply = False
-        self._modes = np.zeros(6, dtype=np.int64)
-        self._friction_modes = np.zeros(6, dtype=np.int64)
-        self._predicted_rates: np.ndarray | None = None
-        self._any_limited = self._electro.has_coulomb_friction  # friction: always solved
 
     def set_mass_matrix(self, mass_matrix: np.ndarray) -> None:
         super().set_mass_matrix(mass_matrix)
-        self._electro.set_mass_matrix(mass_matrix)
         self._step_matrix = None
 
     def describe(self) -> dict[str, Any]:
@@ -565,35 +586,25 @@ class DigitalDCMotorDrive(ServoDrive):
                 self._step_matrix = self._electro.free_step_matrix()
             row, current = np.empty(24), np.empty(6)
             if _held_voltage_step(self._step_matrix, rates, self._current, self._held,
-                                  motor.supply_voltage, self._current_reach,
-                                  motor.back_emf_per_rate, row, current):
+                                  motor.supply_voltage, motor.current_limit, row, current):
                 self._current = current
                 if self._any_at_supply:
                     self.limited_steps += self._held_at_supply
                 self.telemetry = DriveTelemetry.of_row(row)
                 return row[:6]
-        solution = self._electro.solve(rates, self._current, self._held, self._modes,
-                                       self.steps * self.dt, self._friction_modes,
-                                       self._load_estimate(rates))
-        self._modes, self._friction_modes = solution.modes, solution.friction_modes
-        self._predicted_rates = solution.end_speed
-        self._any_limited = bool(solution.modes.any()) or self._electro.has_coulomb_friction
+        solution = self._solve_limited(rates, self._held)
         self.limited_steps += (solution.modes != 0) | (self._held_at_supply != 0)
-        self._current = solution.end_current
-        self.telemetry = DriveTelemetry.of_row(np.concatenate((
-            solution.torque, solution.voltage, solution.current,
-            solution.voltage * solution.current)))
         return solution.torque
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _held_voltage_step(matrix, rates, current, held, supply, current_reach,
-                       back_emf_per_rate, row, end_current) -> bool:
+def _held_voltage_step(matrix, rates, current, held, supply, current_limit, row,
+                       end_current) -> bool:
     """The digital drive's all-free step (rig.electromechanics.free_step on [w0, i0, V]):
     the telemetry row [torque, V, <i>, V <i>] (24) and the end current (6); False if a
     limit is passed (the caller then solves the active set)."""
     for j in range(6):
-        torque = mean_current = end = speed = 0.0
+        torque = mean_current = end = 0.0
         for i in range(6):
             torque += matrix[j, i] * rates[i] + matrix[j, 6 + i] * current[i] \
                 + matrix[j, 12 + i] * held[i]
@@ -601,13 +612,10 @@ def _held_voltage_step(matrix, rates, current, held, supply, current_reach,
                 + matrix[6 + j, 12 + i] * held[i]
             end += matrix[12 + j, i] * rates[i] + matrix[12 + j, 6 + i] * current[i] \
                 + matrix[12 + j, 12 + i] * held[i]
-            speed += matrix[18 + j, i] * rates[i] + matrix[18 + j, 6 + i] * current[i] \
-                + matrix[18 + j, 12 + i] * held[i]
         voltage = held[j]
         if not (-supply <= voltage <= supply):
             return False
-        drive = voltage - back_emf_per_rate * speed
-        if not (-current_reach <= drive <= current_reach):
+        if not (-current_limit <= mean_current <= current_limit):
             return False
         row[j], row[6 + j], row[12 + j], row[18 + j] = (torque, voltage, mean_current,
                                                         voltage * mean_current)

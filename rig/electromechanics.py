@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import itertools
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -69,6 +70,8 @@ from rig.errors import PhysicsError
 __all__ = ["ArmatureParameters", "ElectromechanicalStep", "StepSolution", "free_step"]
 
 FREE, VOLTAGE_LIMITED, CURRENT_LIMITED = 0, 1, 2
+# the candidate of ElectromechanicalStep._candidates each mode (-2..2, index + 2) applies
+_CANDIDATE_OF_MODE = np.array([2, 4, 0, 3, 1])
 _TOLERANCE = 1e-9  # relative slack on the limits, so a servo at its limit does not flip
 
 
@@ -210,54 +213,170 @@ class ElectromechanicalStep:
         seen: set[bytes] = set()
         one_at_a_time = False
         for _ in range(3**6 + 8):
-            solution = self._solve_modes(rates, current, law_voltage, guess, friction, load)
-            wanted = self._consistent_modes(solution, law_voltage)
-            wanted_friction = self._consistent_friction(solution)
-            if np.array_equal(wanted, guess) and np.array_equal(wanted_friction, friction):
+            solution = self._solve_drive(rates, current, law_voltage, guess, friction, load,
+                                         time)
+            wanted = self._consistent_friction(solution)
+            if np.array_equal(wanted, friction):
                 return solution
-            seen.add(guess.tobytes() + friction.tobytes())
-            if not one_at_a_time and wanted.tobytes() + wanted_friction.tobytes() in seen:
+            guess = solution.modes
+            seen.add(friction.tobytes())
+            if not one_at_a_time and wanted.tobytes() in seen:
                 one_at_a_time = True  # the full update cycles: change one servo at a time
             if one_at_a_time:
-                guess, friction = guess.copy(), friction.copy()
-                changed = np.flatnonzero(wanted != guess)
-                if changed.size:
-                    guess[changed[0]] = wanted[changed[0]]
-                else:
-                    first = int(np.flatnonzero(wanted_friction != friction)[0])
-                    friction[first] = wanted_friction[first]
+                first = int(np.flatnonzero(wanted != friction)[0])
+                friction = friction.copy()
+                friction[first] = wanted[first]
             else:
-                guess, friction = wanted, wanted_friction
-        raise PhysicsError(f"t = {time:.4f} s: the drive's voltage limits and friction found "
-                           "no consistent set of limited servos")
+                friction = wanted
+        raise PhysicsError(f"t = {time:.4f} s: the drive's friction found no consistent set "
+                           "of sticking servos")
 
-    def _solve_modes(self, rates, current, law_voltage, modes, friction_modes,
-                     load) -> StepSolution:
+    def _affine_step(self, rates, current, friction_modes, load):
+        """The step's averages as affine maps of the voltage V, for fixed friction modes:
+        <w> = w_base + w_per_volt V and <i> = i_base + i_per_volt V, and what builds the
+        solution from V."""
         a = self.armature
-        n = a.gear_ratio
-        limited, signs = np.abs(modes), np.sign(modes)
-        # each servo's voltage is affine in its step-average rate: V = alpha + beta <w>
-        back_emf = a.torque_constant * n
-        alpha = np.select([limited == FREE, limited == VOLTAGE_LIMITED],
-                          [law_voltage, signs * a.supply_voltage],
-                          signs * a.resistance * min(a.current_limit, 1e300))
-        beta = np.select([limited == FREE, limited == VOLTAGE_LIMITED],
-                         [-self.rate_gain, 0.0], back_emf)
         sticking = friction_modes == 0
         sliding_friction = -a.coulomb_friction * friction_modes.astype(float)
         end_map, average_map = self.maps(sticking)
         start = np.concatenate((rates, current))
         horn_torque = sliding_friction + load
-        base = average_map[:6, :12] @ start + average_map[:6, 18:] @ horn_torque
-        per_volt = average_map[:6, 12:18]
-        voltage = np.linalg.solve(np.eye(6) - beta[:, None] * per_volt, alpha + beta * base)
+        base = average_map[:, :12] @ start + average_map[:, 18:] @ horn_torque
+        per_volt = average_map[:, 12:18]
+        return base, per_volt, (end_map, average_map, start, horn_torque, sticking,
+                                sliding_friction)
+
+    def _candidates(self, voltage: np.ndarray, base, per_volt, law_voltage) -> np.ndarray:
+        """Per servo (5, 6), at the voltages V: the law's voltage, the voltages at which the
+        step-average current would reach +I_max and -I_max (V + R (+/-I_max - <i>)), and
+        +/-V_s. The driver applies mid(low, high, law) with high and low the current
+        bounds clipped to the supply (:meth:`_selection`)."""
+        a = self.armature
+        average = base + per_volt @ voltage
+        speed, mean_current = average[:6], average[6:]
+        law = law_voltage - self.rate_gain * speed
+        limit = min(a.current_limit, 1e300)
+        up = voltage + a.resistance * (limit - mean_current)
+        down = voltage - a.resistance * (limit + mean_current)
+        supply = np.full(6, a.supply_voltage)
+        return np.vstack((law, up, down, supply, -supply))
+
+    @staticmethod
+    def _selection(candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The voltage the driver applies, mid(low, high, law), and which candidate of
+        :meth:`_candidates` gives it, as a mode (0 law, +/-1 supply, +/-2 current)."""
+        law, up, down, supply, _ = candidates
+        high = np.clip(up, -supply, supply)
+        low = np.clip(down, -supply, supply)
+        applied = np.maximum(low, np.minimum(high, law))
+        upper = np.where(up >= supply, VOLTAGE_LIMITED,
+                         np.where(up <= -supply, -VOLTAGE_LIMITED, CURRENT_LIMITED))
+        lower = np.where(down <= -supply, -VOLTAGE_LIMITED,
+                         np.where(down >= supply, VOLTAGE_LIMITED, -CURRENT_LIMITED))
+        modes = np.where(law > high, upper, np.where(law < low, lower, FREE))
+        return applied, modes.astype(np.int64)
+
+    def _pattern_voltage(self, modes, base, per_volt, law_voltage) -> np.ndarray | None:
+        """The voltages of one pattern of modes: each servo's row of the linear system
+        (free: V = V0 - G <w>; supply: V = +/-V_s; current: <i> = +/-I_max); None if
+        singular."""
+        a = self.armature
+        rows, right = np.zeros((6, 6)), np.zeros(6)
+        w_base, i_base = base[:6], base[6:]
+        w_per_volt, i_per_volt = per_volt[:6], per_volt[6:]
+        limit = min(a.current_limit, 1e300)
+        for j in range(6):
+            kind, sign = abs(int(modes[j])), (1.0 if modes[j] > 0 else -1.0)
+            if kind == FREE:
+                rows[j] = self.rate_gain * w_per_volt[j]
+                rows[j, j] += 1.0
+                right[j] = law_voltage[j] - self.rate_gain * w_base[j]
+            elif kind == VOLTAGE_LIMITED:
+                rows[j, j] = 1.0
+                right[j] = sign * a.supply_voltage
+            else:
+                rows[j] = i_per_volt[j]
+                right[j] = sign * limit - i_base[j]
+        try:
+            return np.linalg.solve(rows, right)
+        except np.linalg.LinAlgError:
+            return None
+
+    def _solve_drive(self, rates, current, law_voltage, modes, friction_modes, load,
+                     time) -> StepSolution:
+        """The voltages of the step for fixed friction modes: the active set from the
+        last step's modes, full updates; if they cycle, the piecewise-linear path
+        (:meth:`_path_to_solution`), which always ends."""
+        base, per_volt, parts = self._affine_step(rates, current, friction_modes, load)
+        slack = _TOLERANCE * self.armature.supply_voltage
+        seen: set[bytes] = set()
+        voltage = None
+        for _ in range(12):
+            found = self._pattern_voltage(modes, base, per_volt, law_voltage)
+            if found is None:
+                break
+            voltage = found
+            applied, wanted = self._selection(
+                self._candidates(voltage, base, per_volt, law_voltage))
+            if np.abs(applied - voltage).max() <= slack:
+                return self._solution(voltage, wanted, friction_modes, parts)
+            seen.add(modes.tobytes())
+            if wanted.tobytes() in seen:
+                break
+            modes = wanted
+        start = np.clip(law_voltage, -self.armature.supply_voltage,
+                        self.armature.supply_voltage) if voltage is None else voltage
+        voltage, modes = self._path_to_solution(start, base, per_volt, law_voltage, time)
+        return self._solution(voltage, modes, friction_modes, parts)
+
+    def _path_to_solution(self, voltage, base, per_volt, law_voltage, time):
+        """Katzenelson's path for F(V) = V - mid(low, high, law) = 0: Newton steps within
+        the piece of F at V, each stopped at the first kink along it.
+
+        Why a path and not only an active set: the step's equations are coherently
+        oriented (in currents, each piece's matrix is I + D C with D >= 0 diagonal and C
+        the symmetric positive map from horn torques to step-average speeds, so every
+        piece's determinant is positive), hence F has exactly one zero and the path
+        reaches it through finitely many pieces; an active set that flips whole servos
+        can cycle between pieces (it did, with a current limit, on a light rig under the
+        continuous law's large rate gain)."""
+        slack = _TOLERANCE * self.armature.supply_voltage
+        gradients = self._candidate_gradients(per_volt)
+        for _ in range(500):
+            candidates = self._candidates(voltage, base, per_volt, law_voltage)
+            applied, modes = self._selection(candidates)
+            residual = voltage - applied
+            if np.abs(residual).max() <= slack:
+                return voltage, modes
+            jacobian = np.eye(6) - gradients[_CANDIDATE_OF_MODE[modes + 2], np.arange(6)]
+            direction = -np.linalg.solve(jacobian, residual)
+            along = self._candidates(voltage + direction, base, per_volt, law_voltage)
+            kinks = _first_change(candidates, along, modes)
+            if kinks >= 1.0:
+                voltage = voltage + direction
+                continue
+            voltage = voltage + min(1.0, kinks + 1e-9) * direction
+        raise PhysicsError(f"t = {time:.4f} s: the drive's voltage and current limits found "
+                           "no consistent set of limited servos")
+
+    def _candidate_gradients(self, per_volt) -> np.ndarray:
+        """d candidate_j / dV (5, 6, 6), in the order of :meth:`_candidates`."""
+        a = self.armature
+        w_per_volt, i_per_volt = per_volt[:6], per_volt[6:]
+        law = -self.rate_gain * w_per_volt
+        bound = np.eye(6) - a.resistance * i_per_volt
+        return np.stack((law, bound, bound, np.zeros((6, 6)), np.zeros((6, 6))))
+
+    def _solution(self, voltage, modes, friction_modes, parts) -> StepSolution:
+        a = self.armature
+        end_map, average_map, start, horn_torque, sticking, sliding_friction = parts
         state = np.concatenate((start, voltage, horn_torque))
         end, average = end_map @ state, average_map @ state
         speed, mean_current = average[:6], average[6:]
-        torque = (a.gear_efficiency * n * a.torque_constant * mean_current
+        torque = (a.gear_efficiency * a.gear_ratio * a.torque_constant * mean_current
                   - self._horn_damping(sticking) * speed + sliding_friction)
-        return StepSolution(torque, voltage, mean_current, end[6:], speed, modes,
-                            friction_modes, end[:6])
+        return StepSolution(torque, voltage, mean_current, end[6:], speed,
+                            np.asarray(modes, np.int64), friction_modes, end[:6])
 
     def _consistent_friction(self, solution: StepSolution) -> np.ndarray:
         """A sliding servo keeps sliding while <w> stays past the stiction speed in its
@@ -271,41 +390,6 @@ class ElectromechanicalStep:
         starts = (modes == 0) & (np.abs(speed) > threshold)
         return np.where(modes != 0, np.where(sliding_on, modes, 0),
                         np.where(starts, np.sign(speed), 0)).astype(np.int64)
-
-    def _consistent_modes(self, solution: StepSolution, law_voltage: np.ndarray) -> np.ndarray:
-        """The mode each servo should have, given the solution found with its present one:
-        free if the law's voltage lies within the bounds the supply and the current limit
-        set at the step's speed, else the bound it passes (module docstring)."""
-        a = self.armature
-        supply = a.supply_voltage
-        law = law_voltage - self.rate_gain * solution.speed
-        back_emf = a.torque_constant * a.gear_ratio * solution.speed
-        reach = a.resistance * min(a.current_limit, 1e300)
-        high = np.clip(back_emf + reach, -supply, supply)
-        low = np.clip(back_emf - reach, -supply, supply)
-        slack = _TOLERANCE * supply
-        wanted = np.zeros(6, dtype=np.int64)
-        for j in range(6):
-            if law[j] > high[j] + slack:
-                bound = high[j]
-            elif law[j] < low[j] - slack:
-                bound = low[j]
-            else:
-                continue
-            if bound >= supply:
-                wanted[j] = VOLTAGE_LIMITED
-            elif bound <= -supply:
-                wanted[j] = -VOLTAGE_LIMITED
-            else:
-                wanted[j] = CURRENT_LIMITED * (1 if bound == high[j] else -1)
-        # a servo already at its bound stays there while the law still passes it
-        keep = (wanted == 0) & (solution.modes != 0)
-        for j in np.flatnonzero(keep):
-            mode = int(solution.modes[j])
-            if (mode > 0 and law[j] >= solution.voltage[j] - slack) or (
-                    mode < 0 and law[j] <= solution.voltage[j] + slack):
-                wanted[j] = mode
-        return wanted
 
     def free_step_matrix(self) -> np.ndarray:
         """The all-free step as one map (30, 18): [torque, <i>, i_end, <w>, V] of
@@ -324,6 +408,24 @@ class ElectromechanicalStep:
         torque = (a.gear_efficiency * n * a.torque_constant * mean_current
                   - self._horn_damping(sticking)[:, None] * speed)
         return np.vstack((torque, mean_current, end[6:], speed, law))
+
+
+def _first_change(start: np.ndarray, end: np.ndarray, modes: np.ndarray) -> float:
+    """The first tau in [0, 1) at which the driver's selection (modes) changes along the
+    candidates start + tau (end - start), each (5, 6) and affine in tau; 1.0 if none."""
+    difference = end - start
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gaps = start[:, None, :] - start[None, :, :]
+        slopes = difference[:, None, :] - difference[None, :, :]
+        crossings = -gaps / slopes
+    crossings = np.unique(crossings[(crossings > 0.0) & (crossings < 1.0)])
+    bounds = np.concatenate(([0.0], crossings, [1.0]))
+    for low, high in itertools.pairwise(bounds):
+        middle = 0.5 * (low + high)
+        if not np.array_equal(ElectromechanicalStep._selection(start + middle * difference)[1],
+                              modes):
+            return float(low)
+    return 1.0
 
 
 @functools.cache
@@ -349,12 +451,12 @@ def _one_blas_thread() -> Iterator[None]:
 
 
 @numba.njit(cache=True, error_model="numpy")
-def free_step(matrix, inputs, supply, current_reach, back_emf_per_rate, out) -> bool:
+def free_step(matrix, inputs, supply, current_limit, out) -> bool:
     """out = matrix @ inputs, whose last 30 rows are [torque, <i>, i_end, <w>, V] of the
     all-free step (rows before them are the caller's, e.g. its controller's new states).
-    False (out unusable) if a voltage passes the supply or the current limit's bound
-    (|V - k_e n <w>| <= R I_max = ``current_reach``), or a value is not a number: the
-    caller then solves the active set (ElectromechanicalStep.solve)."""
+    False (out unusable) if a voltage passes the supply or a step-average current the
+    driver's limit, or a value is not a number: the caller then solves the active set
+    (ElectromechanicalStep.solve)."""
     rows, width = matrix.shape
     for row in range(rows):
         total = 0.0
@@ -366,7 +468,6 @@ def free_step(matrix, inputs, supply, current_reach, back_emf_per_rate, out) -> 
         voltage = out[base + 24 + j]
         if not (-supply <= voltage <= supply):
             return False
-        drive = voltage - back_emf_per_rate * out[base + 18 + j]
-        if not (-current_reach <= drive <= current_reach):
+        if not (-current_limit <= out[base + 6 + j] <= current_limit):
             return False
     return True

@@ -96,6 +96,7 @@ def build_motor(scenario: Scenario) -> DCMotor:
         viscous_friction=motor.viscous_friction_nms_per_rad,
         coulomb_friction=motor.coulomb_friction_nm,
         stiction_speed=motor.stiction_speed_radps,
+        current_limit=math.inf if spec.current_limit_a is None else spec.current_limit_a,
     )
 
 

@@ -145,14 +145,16 @@ class ActuatorSpec(_Strict):
     ``sensor_noise_deg`` of seeded noise, ``delay_samples`` of computation delay,
     zero-order hold; its gains are ``gains: tuned`` (rig.control.digital_pid, the default)
     or ``gains: pid`` (the ``pid`` block, e.g. the paper's); ``dead_band_deg`` is the
-    error it ignores. ``kind: servo, model: NAME`` is a packaged servo of the actuator
-    catalogue (rig.actuator_catalogue) under its own digital loop; its figures replace
-    the motor, supply and controller keys.
+    error it ignores. ``current_limit_a`` is the driver's limit on the armature current
+    (none by default, as in the paper). ``kind: servo, model: NAME`` is a packaged servo
+    of the actuator catalogue (rig.actuator_catalogue) under its own digital loop; its
+    figures replace the motor, supply and controller keys.
     """
 
     kind: Literal["dc_motor", "ideal", "servo"] = "dc_motor"
     model: str | None = None
     supply_v: float = Field(12.0, gt=0)
+    current_limit_a: float | None = Field(None, gt=0)
     controller: Literal["paper", "continuous", "feedforward", "digital"] = "paper"
     bandwidth_hz: float = Field(40.0, gt=0)
     control_hz: float = Field(1000.0, gt=0)

@@ -90,8 +90,12 @@ def _envelope_violation(motor: DCMotor, drive) -> float:
     between the motor's torque-speed lines at -V_s and +V_s at that speed."""
     t = drive.telemetry
     n, kt, b, r = motor.gear_ratio, motor.torque_constant, motor.rotor_damping, motor.resistance
-    supply = motor.supply_voltage
+    supply, limit = motor.supply_voltage, motor.current_limit
     speed = (t.voltage - r * t.current) / (kt * n)
+    # past the current limit only where the supply cannot stop it: a load back-drives the
+    # servo past its no-load speed, and the driver already pushes the whole supply against
+    over_limit = np.where(t.current > 0, t.voltage + supply, supply - t.voltage)
+    over_limit = np.where(np.abs(t.current) > limit * (1 + 1e-9), over_limit, 0.0)
     def line(v):
         return n * (kt * (v - kt * n * speed) / r - n * b * speed)
     produced = n * (kt * t.current - n * b * speed)
@@ -100,21 +104,25 @@ def _envelope_violation(motor: DCMotor, drive) -> float:
         np.abs(produced - t.torque).max() - 1e-9,
         (t.torque - line(supply)).max() - 1e-9,
         (line(-supply) - t.torque).max() - 1e-9,
+        over_limit.max() - 1e-9 * supply,
     )
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(
     supply=st.floats(0.5, 24.0),
+    current_limit=st.one_of(st.just(np.inf), st.floats(0.05, 5.0)),
     tool_mass=st.floats(0.0, 2.0),
     digital=st.booleans(),
     seed=st.integers(0, 2**16),
 )
-def test_torque_stays_within_the_motor_envelope(supply, tool_mass, digital, seed) -> None:
-    """Random setpoints, supplies and loads, on the linear servo dynamics:
+def test_torque_stays_within_the_motor_envelope(supply, current_limit, tool_mass, digital,
+                                                seed) -> None:
+    """Random setpoints, supplies, current limits and loads, on the linear servo dynamics:
     every step's voltage, current and torque lie within what the motor and driver give at
-    that speed, and the reported current produced the applied torque."""
-    motor = DCMotor(supply_voltage=supply)
+    that speed, and the reported current produced the applied torque. (The light rigs
+    with a current limit under the continuous law are where an active set alone cycled.)"""
+    motor = DCMotor(supply_voltage=supply, current_limit=current_limit)
     mass = _mass(tool_mass)
     drive = (DigitalDCMotorDrive(DT, motor, settings=DigitalSettings(delay_samples=1))
              if digital else DCMotorDrive(DT, motor))
@@ -144,3 +152,67 @@ def test_one_volt_supply_caps_the_torque_at_the_stall_line() -> None:
         rates = rates + DT * np.linalg.solve(mass, torque)
         angles = angles + DT * rates
     assert drive.saturation_share > 0.1  # the case the limit matters in was exercised
+
+
+def _current_limited_reference(motor: DCMotor, inertia: float, voltage: float,
+                               times: np.ndarray) -> np.ndarray:
+    """Horn speed of one servo on a pure inertia from rest, the driver holding ``voltage``
+    but never letting the armature current pass the limit, by a fine-step ODE: the
+    quasi-static armature (L/R = 1.2 us), the current clipped pointwise in time."""
+    n, kt, b, r = motor.gear_ratio, motor.torque_constant, motor.rotor_damping, motor.resistance
+
+    def rhs(t, y):
+        current = np.clip((voltage - kt * n * y[0]) / r, -motor.current_limit,
+                          motor.current_limit)
+        return [(n * kt * current - n * n * b * y[0]) / inertia]
+
+    solution = solve_ivp(rhs, (0.0, times[-1]), [0.0], t_eval=times, max_step=1e-5,
+                         rtol=1e-10, atol=1e-12)
+    return solution.y[0]
+
+
+@pytest.mark.parametrize("digital", [True, False], ids=["digital", "continuous"])
+def test_current_limit_matches_a_fine_step_ode(digital: bool) -> None:
+    """A 2 A limit on a 12 V step into a large inertia (six decoupled servos of 1e-3
+    kg m^2): the servo accelerates at n K_t I_max / J until the back-EMF leaves less
+    than R I_max of the supply, then approaches its no-load speed. The exact step's
+    speeds follow the fine-step ODE, and no reported current passes 2 A."""
+    motor = DCMotor(current_limit=2.0)
+    inertia = 1e-3
+    steps = 200
+    times = DT * np.arange(1, steps + 1)
+    reference = _current_limited_reference(motor, inertia, motor.supply_voltage, times)
+    if digital:
+        step = ElectromechanicalStep(motor.armature, DT)
+        law = np.full(6, motor.supply_voltage)
+    else:  # a law far past the supply: the limits decide
+        step = ElectromechanicalStep(motor.armature, DT, rate_gain=0.5)
+        law = np.full(6, 1e3)
+    step.set_mass_matrix(inertia * np.eye(6))
+    rates, current, modes = np.zeros(6), np.zeros(6), None
+    speeds = []
+    for _ in range(steps):
+        solution = step.solve(rates, current, law, modes)
+        assert np.abs(solution.current).max() <= 2.0 * (1 + 1e-9)
+        rates = rates + DT * solution.torque / inertia
+        current, modes = solution.end_current, solution.modes
+        speeds.append(rates[0])
+    speeds = np.array(speeds)
+    assert speeds == pytest.approx(reference, abs=2e-3 * reference.max())
+    # both regimes were run through: at the current limit, then at the supply
+    assert reference[20] == pytest.approx(motor.gear_ratio * motor.torque_constant * 2.0
+                                          / inertia * times[20], rel=1e-6)
+    assert reference[-1] > motor.supply_voltage / motor.back_emf_per_rate * 0.85
+
+
+def test_current_limit_key_reaches_the_drive_and_its_record() -> None:
+    from rig.run import build_drive
+    from rig.scenario import parse_scenario
+
+    scenario = parse_scenario({"name": "x", "rig": {"actuator": {"current_limit_a": 1.5}},
+                               "input": {"synthetic": {}}}, "x.yaml")
+    drive = build_drive(scenario, DT)
+    assert drive.motor.current_limit == 1.5
+    assert drive.describe()["current_limit_a"] == 1.5
+    paper = build_drive(parse_scenario({"name": "x", "input": {"synthetic": {}}}, "x.yaml"), DT)
+    assert paper.describe()["current_limit_a"] is None
