@@ -5,9 +5,11 @@
 The scenario is rig/scenarios/paper_pdkit_2458_left.yaml (subject 2458, left hand, the
 paper's experiment), run in the simulated rig once per actuator: the paper's DC motor
 under its continuous PID and under the tuned digital PID at 1 kHz, then each packaged
-servo of the catalogue (kind: servo, model: NAME) under its own digital loop. Printed per
+servo of the catalogue (kind: servo, model: NAME) under its own digital loop, then each
+stepper (kind: stepper, model: NAME) under open-loop microstepping. Printed per
 actuator: the worst Pearson r and RMS error over the observable axes (after the settle
-time), the peak and RMS servo torque, and the share of servo-steps at the supply.
+time), the peak and RMS servo torque, the share of servo-steps at the supply (for a
+stepper: below its rated current), and the full steps lost (steppers).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import math
 import tempfile
 from pathlib import Path
 
-from rig.actuator_catalogue import servo_models
+from rig.actuator_catalogue import servo_models, stepper_models
 from rig.bundled import SCENARIOS_DIR
 from rig.run import run_scenario
 from rig.scenario import load_scenario, parse_scenario
@@ -28,6 +30,8 @@ def variants() -> list[tuple[str, dict]]:
     rows = [("paper DC motor, continuous", {"kind": "dc_motor", "controller": "paper"}),
             ("paper DC motor, digital 1 kHz", {"kind": "dc_motor", "controller": "digital"})]
     rows += [(f"{name} (servo)", {"kind": "servo", "model": name}) for name in servo_models()]
+    rows += [(f"{name} (stepper)", {"kind": "stepper", "model": name})
+             for name in stepper_models()]
     return rows
 
 
@@ -39,7 +43,7 @@ def main() -> None:
     base, folder = load_scenario(path)
     print(f"{path.name}, {args.duration_s:g} s")
     print(f"{'actuator':<32}{'worst r':>9}{'RMS err deg':>13}{'peak N m':>10}{'RMS N m':>9}"
-          f"{'saturated':>11}")
+          f"{'saturated':>11}{'lost steps':>12}")
     with tempfile.TemporaryDirectory() as scratch:
         for label, actuator in variants():
             document = json.loads(base.model_dump_json())
@@ -54,8 +58,10 @@ def main() -> None:
             worst_r = min(axis["pearson_r"] for axis in axes)
             rms = max(axis["rms_error_deg"] for axis in axes)
             torques = _torques(out / "unsuppressed" / "trajectory.csv")
+            lost = run["drive"].get("lost_full_steps")
+            lost_text = "-" if lost is None else str(sum(abs(steps) for steps in lost))
             print(f"{label:<32}{worst_r:9.4f}{rms:13.3f}{torques[0]:10.3f}{torques[1]:9.3f}"
-                  f"{100 * run['drive']['saturation_share']:10.1f}%")
+                  f"{100 * run['drive']['saturation_share']:10.1f}%{lost_text:>12}")
 
 
 def _torques(csv_path: Path) -> tuple[float, float]:

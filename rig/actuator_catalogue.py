@@ -9,8 +9,12 @@ inertia the file states, under the servo's own digital position loop
 (rig.actuators.DigitalDCMotorDrive: its control rate, encoder resolution and dead band,
 gains tuned by rig.control.digital_pid).
 
-Not in the catalogue yet: BLDC and stepper drives, continuous (thermal) ratings, and the
-backlash that some entries list (recorded, not modelled).
+A stepper (``kind: stepper, model: NAME``) becomes a rig.stepper.StepperMotor from its
+holding torque, rated current, winding resistance, step angle, microstepping, rotor
+inertia and detent torque.
+
+Not in the catalogue yet: BLDC drives, continuous (thermal) ratings, and the backlash
+that some entries list (recorded, not modelled).
 """
 
 from __future__ import annotations
@@ -26,8 +30,10 @@ import yaml
 from rig.actuators import DCMotor
 from rig.digital_control import DigitalSettings
 from rig.errors import ScenarioError
+from rig.stepper import StepperMotor
 
-__all__ = ["CatalogueServo", "catalogue", "catalogue_servo", "servo_models"]
+__all__ = ["CatalogueServo", "catalogue", "catalogue_servo", "catalogue_stepper", "servo_models",
+           "stepper_models"]
 
 _SERVO_FIELDS = ("supply_v", "stall_torque_nm", "no_load_speed_radps", "gear_ratio",
                  "reflected_inertia_kgm2", "electrical_time_constant_s", "control_hz",
@@ -111,3 +117,32 @@ def catalogue_servo(name: str, where: str = "catalogue") -> CatalogueServo:
         sources={field: str(figure["source"]) for field, figure in entry.items()
                  if isinstance(figure, dict)},
     )
+
+
+_STEPPER_FIELDS = ("supply_v", "holding_torque_nm", "rated_current_a", "resistance_ohm",
+                   "inductance_h", "step_angle_deg", "rotor_inertia_kgm2", "detent_torque_nm",
+                   "microsteps", "viscous_damping_nms_per_rad", "gear_ratio")
+
+
+def stepper_models() -> list[str]:
+    """Names of the steppers, in catalogue order."""
+    return list(catalogue().get("stepper", {}))
+
+
+def catalogue_stepper(name: str, where: str = "catalogue") -> tuple[StepperMotor, dict]:
+    """The stepper ``name`` and its entry as written; ScenarioError naming the known
+    models if there is none."""
+    steppers = catalogue().get("stepper", {})
+    if name not in steppers:
+        raise ScenarioError(f"{where}: no stepper model {name!r} in the catalogue; known: "
+                            f"{', '.join(steppers)}")
+    entry = steppers[name]
+    value = {field: float(entry[field]["value"]) for field in _STEPPER_FIELDS}
+    motor = StepperMotor(
+        holding_torque=value["holding_torque_nm"], rated_current=value["rated_current_a"],
+        resistance=value["resistance_ohm"], supply_voltage=value["supply_v"],
+        step_angle=math.radians(value["step_angle_deg"]), microsteps=int(value["microsteps"]),
+        rotor_inertia=value["rotor_inertia_kgm2"], detent_torque=value["detent_torque_nm"],
+        viscous_damping=value["viscous_damping_nms_per_rad"], gear_ratio=value["gear_ratio"],
+        inductance=value["inductance_h"])
+    return motor, entry

@@ -259,7 +259,13 @@ def _devices_command(args: argparse.Namespace) -> int:
 
 
 def _actuators_command(args: argparse.Namespace) -> int:
-    from rig.actuator_catalogue import catalogue, catalogue_servo, servo_models
+    from rig.actuator_catalogue import (
+        catalogue,
+        catalogue_servo,
+        catalogue_stepper,
+        servo_models,
+        stepper_models,
+    )
 
     for name, entry in catalogue()["dc_motor"].items():
         print(f"{name}  (kind dc_motor)  {entry['description']}")
@@ -276,6 +282,18 @@ def _actuators_command(args: argparse.Namespace) -> int:
               f"{' x '.join(f'{1e3 * size:g}' for size in servo.body_size)} mm; "
               f"model R {motor.resistance:.3g} ohm; "
               f"{assumed} of {len(servo.sources)} figures assumed")
+    for name in stepper_models():
+        stepper, entry = catalogue_stepper(name)
+        assumed = sum(str(figure["source"]).startswith("assumed") for figure in entry.values()
+                      if isinstance(figure, dict))
+        figures = sum(isinstance(figure, dict) for figure in entry.values())
+        print(f"{name}  (kind stepper, model {name})  {entry['description']}")
+        print(f"    holding {stepper.holding_torque:.3g} N m at {stepper.rated_current:g} A, "
+              f"{math.degrees(stepper.step_angle):g} deg/step x {stepper.microsteps} "
+              f"microsteps, detent {stepper.detent_torque:.3g} N m, rotor "
+              f"{stepper.rotor_inertia:.3g} kg m^2; pull-out falls above "
+              f"{stepper.corner_speed:.3g} rad/s at {stepper.supply_voltage:g} V; "
+              f"{assumed} of {figures} figures assumed")
     return EXIT_OK
 
 

@@ -108,6 +108,10 @@ def build_world_settings(scenario: Scenario, gui: bool = False) -> WorldSettings
         from rig.actuator_catalogue import catalogue_servo
 
         reflected = catalogue_servo(scenario.rig.actuator.model).reflected_inertia
+    if scenario.rig.actuator.kind == "stepper":
+        from rig.actuator_catalogue import catalogue_stepper
+
+        reflected = catalogue_stepper(scenario.rig.actuator.model)[0].reflected_inertia
     return WorldSettings(
         physics_hz=scenario.rig.physics_hz,
         gravity=gravity if isinstance(gravity, str) else tuple(gravity),
@@ -123,6 +127,11 @@ def build_drive(scenario: Scenario, dt: float) -> ServoDrive:
         return IdealDrive(dt)
     if spec.kind == "servo":
         return _catalogue_drive(scenario, dt)
+    if spec.kind == "stepper":
+        from rig.actuator_catalogue import catalogue_stepper
+        from rig.stepper import StepperDrive
+
+        return StepperDrive(dt, catalogue_stepper(spec.model)[0], spec.model)
     motor = build_motor(scenario)
     pid = spec.pid
     gains = PidGains(pid.kp, pid.ki, pid.kd, pid.derivative_filter_s)

@@ -148,10 +148,11 @@ class ActuatorSpec(_Strict):
     error it ignores. ``current_limit_a`` is the driver's limit on the armature current
     (none by default, as in the paper). ``kind: servo, model: NAME`` is a packaged servo
     of the actuator catalogue (rig.actuator_catalogue) under its own digital loop; its
-    figures replace the motor, supply and controller keys.
+    figures replace the motor, supply and controller keys. ``kind: stepper, model: NAME``
+    is a catalogue stepper under open-loop microstepping (rig.stepper).
     """
 
-    kind: Literal["dc_motor", "ideal", "servo"] = "dc_motor"
+    kind: Literal["dc_motor", "ideal", "servo", "stepper"] = "dc_motor"
     model: str | None = None
     supply_v: float = Field(12.0, gt=0)
     current_limit_a: float | None = Field(None, gt=0)
@@ -502,9 +503,15 @@ def parse_scenario(document: Any, source: str = "scenario") -> Scenario:
             raise ScenarioError(
                 f"{source}: rig.physics_hz must be a multiple of the {servo.name}'s control "
                 f"rate ({servo.control_hz:g} Hz), got {scenario.rig.physics_hz:g}")
+    elif actuator.kind == "stepper":
+        from rig.actuator_catalogue import catalogue_stepper
+
+        if actuator.model is None:
+            raise ScenarioError(f"{source}: rig.actuator.model is required for kind stepper")
+        catalogue_stepper(actuator.model, f"{source}: rig.actuator.model")
     elif actuator.model is not None:
-        raise ScenarioError(f"{source}: rig.actuator.model is only for kind servo, got kind "
-                            f"{actuator.kind}")
+        raise ScenarioError(f"{source}: rig.actuator.model is only for kind servo or "
+                            f"stepper, got kind {actuator.kind}")
     if actuator.controller == "digital":
         ratio = scenario.rig.physics_hz / actuator.control_hz
         if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:

@@ -6,6 +6,9 @@ speed each servo needs to move the rig along the scenario's motion, independent 
 motor. Each catalogue actuator offers a torque-speed envelope at its supply, the
 quasi-static motor line |tau| <= T_s (1 - |w| / w_0) (a conservative first-quadrant
 reading: braking torque is not credited), and a continuous rating for the RMS torque.
+A stepper's envelope is its holding torque up to the speed where the chopper can no
+longer hold the rated current, then the line down to zero (rig.stepper), and its
+continuous rating the holding torque (the rated current is a continuous one).
 An actuator passes when every demand point lies under its line and the RMS torque
 under its rating; the margins are the smallest share of the envelope (and of the rating)
 left over. The smallest passing actuator is the one with the least stall torque.
@@ -25,7 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from rig.actuator_catalogue import CatalogueServo, catalogue_servo, servo_models
+from rig.actuator_catalogue import (
+    CatalogueServo,
+    catalogue_servo,
+    catalogue_stepper,
+    servo_models,
+    stepper_models,
+)
 from rig.actuators import DCMotor, IdealDrive
 from rig.staging import StagedFolder
 
@@ -84,28 +93,40 @@ def demand_of(scenario, folder: Path, source: str = "scenario") -> ServoDemand:
                        torques, speeds)
 
 
-def _envelope(stall_torque: float, no_load_speed: float, speeds: np.ndarray) -> np.ndarray:
-    return stall_torque * (1.0 - np.abs(speeds) / no_load_speed)
+def _envelope(stall_torque: float, no_load_speed: float, speeds: np.ndarray,
+              corner_speed: float = 0.0) -> np.ndarray:
+    """T_s up to the corner speed, then the line down to zero at the no-load speed."""
+    falling = (no_load_speed - np.abs(speeds)) / (no_load_speed - corner_speed)
+    return stall_torque * np.minimum(1.0, falling)
 
 
 def verdict(demand: ServoDemand, name: str, stall_torque: float, no_load_speed: float,
+            corner_speed: float = 0.0, continuous_rating: float | None = None,
             ) -> SizingVerdict:
-    """Does the actuator with this envelope meet the demand (module docstring)?"""
-    available = _envelope(stall_torque, no_load_speed, demand.speeds)
+    """Does the actuator with this envelope meet the demand (module docstring)? The
+    rating defaults to CONTINUOUS_SHARE of the stall torque."""
+    available = _envelope(stall_torque, no_load_speed, demand.speeds, corner_speed)
     envelope_margin = float(np.min(available - np.abs(demand.torques)) / stall_torque)
-    rating = CONTINUOUS_SHARE * stall_torque
+    rating = (CONTINUOUS_SHARE * stall_torque if continuous_rating is None
+              else continuous_rating)
     continuous_margin = float((rating - demand.rms_torque.max()) / rating)
     return SizingVerdict(name, envelope_margin >= 0.0 and continuous_margin >= 0.0,
                          envelope_margin, continuous_margin, stall_torque, no_load_speed,
                          rating)
 
 
-def _actuators() -> list[tuple[str, float, float]]:
+def _actuators() -> list[tuple[str, float, float, float, float | None]]:
+    """(name, stall torque, no-load speed, corner speed, continuous rating or None)."""
     paper = DCMotor()
-    rows = [("paper-table-2", paper.stall_torque, paper.no_load_speed)]
+    rows = [("paper-table-2", paper.stall_torque, paper.no_load_speed, 0.0, None)]
     for name in servo_models():
         servo: CatalogueServo = catalogue_servo(name)
-        rows.append((name, servo.stall_torque, servo.no_load_speed))
+        rows.append((name, servo.stall_torque, servo.no_load_speed, 0.0, None))
+    for name in stepper_models():
+        stepper = catalogue_stepper(name)[0]
+        # the rated current is the continuous one: the holding torque is its rating
+        rows.append((name, stepper.holding_torque, stepper.no_load_speed,
+                     stepper.corner_speed, stepper.holding_torque))
     return rows
 
 
@@ -164,9 +185,9 @@ def _plot(demand: ServoDemand, actuators, path: Path) -> None:
                  np.abs(demand.torques[::stride]).ravel(), s=2, alpha=0.3, color="k",
                  label="demand (all servos)")
     top = 1.2 * max(demand.peak_speed.max(), 1e-3)
-    for name, stall, no_load in actuators:
-        speed = np.linspace(0.0, min(no_load, 5 * top), 50)
-        axes.plot(speed, _envelope(stall, no_load, speed), label=name)
+    for name, stall, no_load, corner, _ in actuators:
+        speed = np.linspace(0.0, min(no_load, 5 * top), 200)
+        axes.plot(speed, _envelope(stall, no_load, speed, corner), label=name)
     axes.set_xlim(0.0, top)
     axes.set_ylim(0.0, 1.5 * max(demand.peak_torque.max(), 1e-3))
     axes.set_xlabel("|servo speed| (rad/s)")

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rig.actuator_catalogue import catalogue, catalogue_servo, servo_models
+from rig.actuator_catalogue import catalogue, catalogue_servo, servo_models, stepper_models
 from rig.cli import main
 from rig.errors import ScenarioError
 from rig.run import run_scenario
@@ -46,7 +46,7 @@ def test_unknown_model_is_one_line_naming_the_known_ones() -> None:
 def test_actuators_command_lists_the_catalogue(capsys) -> None:
     assert main(["actuators"]) == 0
     out = capsys.readouterr().out
-    for name in ["paper-table-2", *servo_models()]:
+    for name in ["paper-table-2", *servo_models(), *stepper_models()]:
         assert name in out
 
 

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from rig.actuator_catalogue import catalogue_servo
+from rig.actuator_catalogue import catalogue_servo, catalogue_stepper, servo_models, stepper_models
 from rig.errors import ScenarioError
 from rig.scenario import parse_scenario
 from rig.sizing import CONTINUOUS_SHARE, size_scenarios
@@ -39,19 +39,25 @@ def test_sizing_report_against_an_independent_envelope_check(tmp_path) -> None:
         for row in result["actuators"]:
             if row["actuator"] == "paper-table-2":
                 continue
-            servo = catalogue_servo(row["actuator"])
-            assert row["stall_torque_nm"] == pytest.approx(servo.stall_torque)
-            if (speed >= servo.no_load_speed or peak > servo.stall_torque
-                    or rms > CONTINUOUS_SHARE * servo.stall_torque):
+            if row["actuator"] in stepper_models():  # rated at its holding torque
+                stepper = catalogue_stepper(row["actuator"])[0]
+                stall, no_load = stepper.holding_torque, stepper.no_load_speed
+                rating = stepper.holding_torque
+            else:
+                servo = catalogue_servo(row["actuator"])
+                stall, no_load = servo.stall_torque, servo.no_load_speed
+                rating = CONTINUOUS_SHARE * servo.stall_torque
+            assert row["stall_torque_nm"] == pytest.approx(stall)
+            if speed >= no_load or peak > stall or rms > rating:
                 assert not row["passes"]
             if row["passes"]:  # a pass leaves room at the peak torque and the peak speed
-                assert peak < servo.stall_torque and speed < servo.no_load_speed
+                assert peak < stall and speed < no_load
             verdicts += 1
         passing = [r for r in result["actuators"] if r["passes"]]
         if passing:
             smallest = min(passing, key=lambda r: r["stall_torque_nm"])["actuator"]
             assert result["smallest_passing"] == smallest
-    assert verdicts == 8
+    assert verdicts == 2 * (len(servo_models()) + len(stepper_models()))
     assert json.loads((out / "sizing.json").read_text()) == json.loads(json.dumps(report))
     assert (out / "figures" / "sine-6_demand.png").stat().st_size > 0
     assert "| XM430-W350 |" in (out / "sizing.md").read_text()

@@ -71,3 +71,53 @@ servo:
     dead_band_deg: {value: 0.0, source: "assumed: none published for its position mode"}
     mass_g: {value: 57.2, source: "assumed: 57.2 g as recalled from the XL430-W250 e-Manual page, not checked here"}
     body_mm: {value: [28.5, 46.5, 34.0], source: "assumed: the X430 form factor as recalled, not checked here"}
+
+stepper:
+  AS1010-0000:
+    description: Beckhoff AS1010-0000 two-phase hybrid stepper (NEMA 17 class), open-loop microstepping
+    supply_v: {value: 24.0, source: "Beckhoff AS1000 manual, AS1010-0000 technical data: rated supply voltage 24-50 V DC (the lowest taken)"}
+    holding_torque_nm: {value: 0.38, source: "Beckhoff AS1000 manual, AS1010-0000 technical data: standstill torque 0.38 N m (infosys.beckhoff.com/content/1033/as1000_ba/1426750347.html)"}
+    rated_current_a: {value: 1.0, source: "Beckhoff AS1000 manual, AS1010-0000 technical data: rated current 1.0 A"}
+    resistance_ohm: {value: 4.10, source: "Beckhoff AS1000 manual, AS1010-0000 technical data: winding resistance 4.10 ohm"}
+    inductance_h: {value: 9.5e-3, source: "Beckhoff AS1000 manual, AS1010-0000 technical data: winding inductance 9.50 mH (recorded, not modelled)"}
+    step_angle_deg: {value: 1.8, source: "Beckhoff AS1000 manual, AS1010-0000 technical data: 1.8 deg, 200 full steps"}
+    rotor_inertia_kgm2: {value: 5.6e-6, source: "Beckhoff AS1000 manual, AS1010-0000 technical data: rotor moment of inertia 0.056 kg cm^2"}
+    detent_torque_nm: {value: 0.015, source: "Beckhoff AS1000 manual, AS1010-0000 technical data: cogging torque 0.014-0.016 N m (the middle taken)"}
+    microsteps: {value: 64, source: "assumed: 64-fold microstepping, as Beckhoff's stepper terminals offer (recalled, not checked here)"}
+    viscous_damping_nms_per_rad: {value: 2.0e-4, source: "assumed: bearing and iron losses, not published"}
+    gear_ratio: {value: 1.0, source: "assumed: the horn directly on the shaft"}
+    backlash_deg: {value: 0.09, source: "Beckhoff AS1000 manual, AS1010-0000 mechanical data: backlash at standstill +/-0.09 deg (recorded, not modelled)"}
+    mass_g: {value: 310.0, source: "Beckhoff AS1000 manual, AS1010-0000 technical data: weight 0.31 kg"}
+    body_mm: {value: [42.0, 42.0, 34.0], source: "assumed: the NEMA 17 flange (42 mm); the length is not taken from the manual"}
+  AS1050-0xxx:
+    description: Beckhoff AS1050 two-phase hybrid stepper, open-loop microstepping
+    supply_v: {value: 24.0, source: "Beckhoff AS1000 manual, AS1050-0xxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426854667.html): rated supply voltage 24-50 V DC (the lowest taken)"}
+    holding_torque_nm: {value: 1.2, source: "Beckhoff AS1000 manual, AS1050-0xxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426854667.html): standstill torque 1.2 N m"}
+    rated_current_a: {value: 5.0, source: "Beckhoff AS1000 manual, AS1050-0xxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426854667.html): rated current 5.0 A"}
+    resistance_ohm: {value: 0.28, source: "Beckhoff AS1000 manual, AS1050-0xxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426854667.html): winding resistance 0.28 ohm"}
+    inductance_h: {value: 0.00086, source: "Beckhoff AS1000 manual, AS1050-0xxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426854667.html): winding inductance (recorded, not modelled)"}
+    step_angle_deg: {value: 1.8, source: "Beckhoff AS1000 manual, AS1050-0xxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426854667.html): 1.8 deg, 200 full steps"}
+    rotor_inertia_kgm2: {value: 3.6e-05, source: "Beckhoff AS1000 manual, AS1050-0xxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426854667.html): rotor moment of inertia"}
+    detent_torque_nm: {value: 0.052, source: "Beckhoff AS1000 manual, AS1050-0xxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426854667.html): cogging torque 0.046-0.058 N m (the middle taken)"}
+    microsteps: {value: 64, source: "assumed: 64-fold microstepping, as Beckhoff's stepper terminals offer (recalled, not checked here)"}
+    viscous_damping_nms_per_rad: {value: 2.0e-4, source: "assumed: bearing and iron losses, not published"}
+    gear_ratio: {value: 1.0, source: "assumed: the horn directly on the shaft"}
+    backlash_deg: {value: 0.054, source: "Beckhoff AS1000 manual, AS1050-0xxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426854667.html): backlash at standstill +/-0.054 deg (recorded, not modelled)"}
+    mass_g: {value: 1000.0, source: "Beckhoff AS1000 manual, AS1050-0xxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426854667.html): weight"}
+    body_mm: {value: [56.0, 56.0, 76.0], source: "assumed: not taken from the manual"}
+  AS1060-xxxx:
+    description: Beckhoff AS1060 two-phase hybrid stepper, open-loop microstepping
+    supply_v: {value: 24.0, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): rated supply voltage 24-50 V DC (the lowest taken)"}
+    holding_torque_nm: {value: 5.0, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): standstill torque 5.0 N m"}
+    rated_current_a: {value: 5.0, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): rated current 5.0 A"}
+    resistance_ohm: {value: 0.36, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): winding resistance 0.36 ohm"}
+    inductance_h: {value: 0.0028, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): winding inductance (recorded, not modelled)"}
+    step_angle_deg: {value: 1.8, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): 1.8 deg, 200 full steps"}
+    rotor_inertia_kgm2: {value: 0.0003, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): rotor moment of inertia"}
+    detent_torque_nm: {value: 0.181, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): cogging torque 0.147-0.215 N m (the middle taken)"}
+    microsteps: {value: 64, source: "assumed: 64-fold microstepping, as Beckhoff's stepper terminals offer (recalled, not checked here)"}
+    viscous_damping_nms_per_rad: {value: 2.0e-4, source: "assumed: bearing and iron losses, not published"}
+    gear_ratio: {value: 1.0, source: "assumed: the horn directly on the shaft"}
+    backlash_deg: {value: 0.09, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): backlash at standstill +/-0.09 deg (recorded, not modelled)"}
+    mass_g: {value: 2850.0, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): weight"}
+    body_mm: {value: [86.0, 86.0, 98.0], source: "assumed: not taken from the manual"}
