@@ -205,191 +205,85 @@ class ElectromechanicalStep:
         puts on the horns over the step (gravity, devices), if known: it moves the servos
         within the step, so friction can hold against it, but the world applies it, so
         it is not part of the returned torque.
+
+        The unknowns are x = [V, f] (12): the six voltages and the six friction torques,
+        each held over the step. Each is the middle of three candidates, affine in x
+        (:meth:`_candidates`): for V the law, and the voltages at which the step-average
+        current reaches +/-I_max, both clipped to the supply; for f the stiff viscous
+        -tau_c <w> / v_s clipped to +/-tau_c. So the step is the piecewise-linear
+        equation x = mid(low(x), high(x), law(x)), found by an active set from the last
+        step's modes and, if that cycles, by Katzenelson's path (:meth:`_path`).
         """
         load = np.zeros(6) if load is None else np.asarray(load, dtype=float)
-        guess = np.zeros(6, dtype=np.int64) if modes is None else np.array(modes, np.int64)
-        friction = (np.zeros(6, dtype=np.int64) if friction_modes is None
-                    else np.array(friction_modes, np.int64))
+        guess = np.zeros(12, dtype=np.int64)
+        if modes is not None:
+            guess[:6] = modes
+        if friction_modes is not None:
+            guess[6:] = -np.asarray(friction_modes)  # f = -tau_c sign(w) while sliding
+        offsets, slopes, limits, parts = self._candidates(rates, current, law_voltage, load)
+        slack = _TOLERANCE * max(self.armature.supply_voltage, self.armature.coulomb_friction)
         seen: set[bytes] = set()
-        one_at_a_time = False
-        for _ in range(3**6 + 8):
-            solution = self._solve_drive(rates, current, law_voltage, guess, friction, load,
-                                         time)
-            wanted = self._consistent_friction(solution)
-            if np.array_equal(wanted, friction):
-                return solution
-            guess = solution.modes
-            seen.add(friction.tobytes())
-            if not one_at_a_time and wanted.tobytes() in seen:
-                one_at_a_time = True  # the full update cycles: change one servo at a time
-            if one_at_a_time:
-                first = int(np.flatnonzero(wanted != friction)[0])
-                friction = friction.copy()
-                friction[first] = wanted[first]
-            else:
-                friction = wanted
-        raise PhysicsError(f"t = {time:.4f} s: the drive's friction found no consistent set "
-                           "of sticking servos")
-
-    def _affine_step(self, rates, current, friction_modes, load):
-        """The step's averages as affine maps of the voltage V, for fixed friction modes:
-        <w> = w_base + w_per_volt V and <i> = i_base + i_per_volt V, and what builds the
-        solution from V."""
-        a = self.armature
-        sticking = friction_modes == 0
-        sliding_friction = -a.coulomb_friction * friction_modes.astype(float)
-        end_map, average_map = self.maps(sticking)
-        start = np.concatenate((rates, current))
-        horn_torque = sliding_friction + load
-        base = average_map[:, :12] @ start + average_map[:, 18:] @ horn_torque
-        per_volt = average_map[:, 12:18]
-        return base, per_volt, (end_map, average_map, start, horn_torque, sticking,
-                                sliding_friction)
-
-    def _candidates(self, voltage: np.ndarray, base, per_volt, law_voltage) -> np.ndarray:
-        """Per servo (5, 6), at the voltages V: the law's voltage, the voltages at which the
-        step-average current would reach +I_max and -I_max (V + R (+/-I_max - <i>)), and
-        +/-V_s. The driver applies mid(low, high, law) with high and low the current
-        bounds clipped to the supply (:meth:`_selection`)."""
-        a = self.armature
-        average = base + per_volt @ voltage
-        speed, mean_current = average[:6], average[6:]
-        law = law_voltage - self.rate_gain * speed
-        limit = min(a.current_limit, 1e300)
-        up = voltage + a.resistance * (limit - mean_current)
-        down = voltage - a.resistance * (limit + mean_current)
-        supply = np.full(6, a.supply_voltage)
-        return np.vstack((law, up, down, supply, -supply))
-
-    @staticmethod
-    def _selection(candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The voltage the driver applies, mid(low, high, law), and which candidate of
-        :meth:`_candidates` gives it, as a mode (0 law, +/-1 supply, +/-2 current)."""
-        law, up, down, supply, _ = candidates
-        high = np.clip(up, -supply, supply)
-        low = np.clip(down, -supply, supply)
-        applied = np.maximum(low, np.minimum(high, law))
-        upper = np.where(up >= supply, VOLTAGE_LIMITED,
-                         np.where(up <= -supply, -VOLTAGE_LIMITED, CURRENT_LIMITED))
-        lower = np.where(down <= -supply, -VOLTAGE_LIMITED,
-                         np.where(down >= supply, VOLTAGE_LIMITED, -CURRENT_LIMITED))
-        modes = np.where(law > high, upper, np.where(law < low, lower, FREE))
-        return applied, modes.astype(np.int64)
-
-    def _pattern_voltage(self, modes, base, per_volt, law_voltage) -> np.ndarray | None:
-        """The voltages of one pattern of modes: each servo's row of the linear system
-        (free: V = V0 - G <w>; supply: V = +/-V_s; current: <i> = +/-I_max); None if
-        singular."""
-        a = self.armature
-        rows, right = np.zeros((6, 6)), np.zeros(6)
-        w_base, i_base = base[:6], base[6:]
-        w_per_volt, i_per_volt = per_volt[:6], per_volt[6:]
-        limit = min(a.current_limit, 1e300)
-        for j in range(6):
-            kind, sign = abs(int(modes[j])), (1.0 if modes[j] > 0 else -1.0)
-            if kind == FREE:
-                rows[j] = self.rate_gain * w_per_volt[j]
-                rows[j, j] += 1.0
-                right[j] = law_voltage[j] - self.rate_gain * w_base[j]
-            elif kind == VOLTAGE_LIMITED:
-                rows[j, j] = 1.0
-                right[j] = sign * a.supply_voltage
-            else:
-                rows[j] = i_per_volt[j]
-                right[j] = sign * limit - i_base[j]
-        try:
-            return np.linalg.solve(rows, right)
-        except np.linalg.LinAlgError:
-            return None
-
-    def _solve_drive(self, rates, current, law_voltage, modes, friction_modes, load,
-                     time) -> StepSolution:
-        """The voltages of the step for fixed friction modes: the active set from the
-        last step's modes, full updates; if they cycle, the piecewise-linear path
-        (:meth:`_path_to_solution`), which always ends."""
-        base, per_volt, parts = self._affine_step(rates, current, friction_modes, load)
-        slack = _TOLERANCE * self.armature.supply_voltage
-        seen: set[bytes] = set()
-        voltage = None
+        unknowns = None
         for _ in range(12):
-            found = self._pattern_voltage(modes, base, per_volt, law_voltage)
+            found = _pattern_solution(guess, offsets, slopes)
             if found is None:
                 break
-            voltage = found
-            applied, wanted = self._selection(
-                self._candidates(voltage, base, per_volt, law_voltage))
-            if np.abs(applied - voltage).max() <= slack:
-                return self._solution(voltage, wanted, friction_modes, parts)
-            seen.add(modes.tobytes())
+            unknowns = found
+            applied, wanted = _selection(offsets + slopes @ unknowns, limits)
+            if np.abs(applied - unknowns).max() <= slack:
+                return self._solution(unknowns, wanted, parts)
+            seen.add(guess.tobytes())
             if wanted.tobytes() in seen:
                 break
-            modes = wanted
-        start = np.clip(law_voltage, -self.armature.supply_voltage,
-                        self.armature.supply_voltage) if voltage is None else voltage
-        voltage, modes = self._path_to_solution(start, base, per_volt, law_voltage, time)
-        return self._solution(voltage, modes, friction_modes, parts)
+            guess = wanted
+        if unknowns is None:
+            unknowns = np.concatenate((np.clip(law_voltage, -self.armature.supply_voltage,
+                                               self.armature.supply_voltage), np.zeros(6)))
+        unknowns, wanted = _path(unknowns, offsets, slopes, limits, slack, time)
+        return self._solution(unknowns, wanted, parts)
 
-    def _path_to_solution(self, voltage, base, per_volt, law_voltage, time):
-        """Katzenelson's path for F(V) = V - mid(low, high, law) = 0: Newton steps within
-        the piece of F at V, each stopped at the first kink along it.
+    def _candidates(self, rates, current, law_voltage, load):
+        """The candidates of each unknown as affine maps of x = [V, f]: offsets (5, 12) and
+        slopes (5, 12, 12), in the order law, up, down, +limit, -limit; the limits (12,)
+        (the supply for V, tau_c for f); and what builds the solution from x.
 
-        Why a path and not only an active set: the step's equations are coherently
-        oriented (in currents, each piece's matrix is I + D C with D >= 0 diagonal and C
-        the symmetric positive map from horn torques to step-average speeds, so every
-        piece's determinant is positive), hence F has exactly one zero and the path
-        reaches it through finitely many pieces; an active set that flips whole servos
-        can cycle between pieces (it did, with a current limit, on a light rig under the
-        continuous law's large rate gain)."""
-        slack = _TOLERANCE * self.armature.supply_voltage
-        gradients = self._candidate_gradients(per_volt)
-        for _ in range(500):
-            candidates = self._candidates(voltage, base, per_volt, law_voltage)
-            applied, modes = self._selection(candidates)
-            residual = voltage - applied
-            if np.abs(residual).max() <= slack:
-                return voltage, modes
-            jacobian = np.eye(6) - gradients[_CANDIDATE_OF_MODE[modes + 2], np.arange(6)]
-            direction = -np.linalg.solve(jacobian, residual)
-            along = self._candidates(voltage + direction, base, per_volt, law_voltage)
-            kinks = _first_change(candidates, along, modes)
-            if kinks >= 1.0:
-                voltage = voltage + direction
-                continue
-            voltage = voltage + min(1.0, kinks + 1e-9) * direction
-        raise PhysicsError(f"t = {time:.4f} s: the drive's voltage and current limits found "
-                           "no consistent set of limited servos")
-
-    def _candidate_gradients(self, per_volt) -> np.ndarray:
-        """d candidate_j / dV (5, 6, 6), in the order of :meth:`_candidates`."""
+        For V_j: the law V0_j - G <w>_j; the voltages at which <i>_j would reach +I_max
+        and -I_max, V_j + R (+/-I_max - <i>_j); +/-V_s. For f_j: -tau_c <w>_j / v_s
+        (the regularized stick) and +/-tau_c. <w> and <i> are affine in x through the
+        step's exact maps."""
         a = self.armature
-        w_per_volt, i_per_volt = per_volt[:6], per_volt[6:]
-        law = -self.rate_gain * w_per_volt
-        bound = np.eye(6) - a.resistance * i_per_volt
-        return np.stack((law, bound, bound, np.zeros((6, 6)), np.zeros((6, 6))))
+        end_map, average_map = self.maps(np.zeros(6, dtype=bool))
+        start = np.concatenate((rates, current))
+        base = average_map[:, :12] @ start + average_map[:, 18:] @ load
+        per_input = average_map[:, 12:]  # [<w>, <i>] per [V, f]
+        speed_base, current_base = base[:6], base[6:]
+        speed_per, current_per = per_input[:6], per_input[6:]
+        limit = min(a.current_limit, 1e300)
+        stick = a.coulomb_friction / a.stiction_speed
+        offsets, slopes = np.zeros((5, 12)), np.zeros((5, 12, 12))
+        offsets[0, :6] = law_voltage - self.rate_gain * speed_base
+        slopes[0, :6] = -self.rate_gain * speed_per
+        bound = np.eye(6, 12) - a.resistance * current_per
+        offsets[1, :6], slopes[1, :6] = a.resistance * (limit - current_base), bound
+        offsets[2, :6], slopes[2, :6] = -a.resistance * (limit + current_base), bound
+        offsets[0, 6:], slopes[0, 6:] = -stick * speed_base, -stick * speed_per
+        limits = np.concatenate((np.full(6, a.supply_voltage), np.full(6, a.coulomb_friction)))
+        offsets[1, 6:], offsets[2, 6:] = limits[6:], -limits[6:]
+        offsets[3], offsets[4] = limits, -limits
+        return offsets, slopes, limits, (end_map, average_map, start, load)
 
-    def _solution(self, voltage, modes, friction_modes, parts) -> StepSolution:
+    def _solution(self, unknowns, modes, parts) -> StepSolution:
         a = self.armature
-        end_map, average_map, start, horn_torque, sticking, sliding_friction = parts
-        state = np.concatenate((start, voltage, horn_torque))
+        end_map, average_map, start, load = parts
+        voltage, friction = unknowns[:6], unknowns[6:]
+        state = np.concatenate((start, voltage, friction + load))
         end, average = end_map @ state, average_map @ state
         speed, mean_current = average[:6], average[6:]
         torque = (a.gear_efficiency * a.gear_ratio * a.torque_constant * mean_current
-                  - self._horn_damping(sticking) * speed + sliding_friction)
+                  - self._horn_damping(np.zeros(6, dtype=bool)) * speed + friction)
+        friction_modes = -np.asarray(modes[6:], np.int64)
         return StepSolution(torque, voltage, mean_current, end[6:], speed,
-                            np.asarray(modes, np.int64), friction_modes, end[:6])
-
-    def _consistent_friction(self, solution: StepSolution) -> np.ndarray:
-        """A sliding servo keeps sliding while <w> stays past the stiction speed in its
-        direction, else it sticks; a sticking servo slides once |<w>| passes it."""
-        if not self.has_coulomb_friction:
-            return solution.friction_modes
-        speed = solution.speed
-        threshold = self.armature.stiction_speed * (1 + _TOLERANCE)
-        modes = solution.friction_modes
-        sliding_on = modes * speed > self.armature.stiction_speed * (1 - _TOLERANCE)
-        starts = (modes == 0) & (np.abs(speed) > threshold)
-        return np.where(modes != 0, np.where(sliding_on, modes, 0),
-                        np.where(starts, np.sign(speed), 0)).astype(np.int64)
+                            np.asarray(modes[:6], np.int64), friction_modes, end[:6])
 
     def free_step_matrix(self) -> np.ndarray:
         """The all-free step as one map (30, 18): [torque, <i>, i_end, <w>, V] of
@@ -410,9 +304,66 @@ class ElectromechanicalStep:
         return np.vstack((torque, mean_current, end[6:], speed, law))
 
 
-def _first_change(start: np.ndarray, end: np.ndarray, modes: np.ndarray) -> float:
-    """The first tau in [0, 1) at which the driver's selection (modes) changes along the
-    candidates start + tau (end - start), each (5, 6) and affine in tau; 1.0 if none."""
+def _selection(candidates: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What each unknown is given its candidates (5, n) (law, up, down, +limit, -limit):
+    mid(low, high, law) with high and low the up and down candidates clipped to the
+    limits, and which candidate gives it, as a mode (0 law, +/-1 the limit, +/-2 up or
+    down)."""
+    law, up, down = candidates[0], candidates[1], candidates[2]
+    high = np.clip(up, -limits, limits)
+    low = np.clip(down, -limits, limits)
+    applied = np.maximum(low, np.minimum(high, law))
+    upper = np.where(up >= limits, VOLTAGE_LIMITED,
+                     np.where(up <= -limits, -VOLTAGE_LIMITED, CURRENT_LIMITED))
+    lower = np.where(down <= -limits, -VOLTAGE_LIMITED,
+                     np.where(down >= limits, VOLTAGE_LIMITED, -CURRENT_LIMITED))
+    modes = np.where(law > high, upper, np.where(law < low, lower, FREE))
+    return applied, modes.astype(np.int64)
+
+
+def _pattern_solution(modes, offsets, slopes) -> np.ndarray | None:
+    """The unknowns of one pattern of modes: each equals its selected candidate,
+    (I - slope) x = offset row by row; None if singular."""
+    chosen = _CANDIDATE_OF_MODE[np.asarray(modes) + 2]
+    rows = np.arange(offsets.shape[1])
+    try:
+        return np.linalg.solve(np.eye(rows.size) - slopes[chosen, rows],
+                               offsets[chosen, rows])
+    except np.linalg.LinAlgError:
+        return None
+
+
+def _path(unknowns, offsets, slopes, limits, slack, time):
+    """Katzenelson's path for F(x) = x - mid(low, high, law) = 0: Newton steps within
+    the piece of F at x, each stopped at the first kink along it.
+
+    Why a path and not only an active set: the step's equations are coherently oriented
+    (written in currents and friction torques, each piece's matrix is I + D C with
+    D >= 0 diagonal and C the symmetric positive map from horn torques to step-average
+    speeds, so every piece's determinant is positive), hence F has exactly one zero and
+    the path reaches it through finitely many pieces; an active set that flips whole
+    servos can cycle between pieces (it did, with a current limit, on a light rig under
+    the continuous law's large rate gain, and with Coulomb friction)."""
+    rows = np.arange(unknowns.size)
+    for _ in range(500):
+        candidates = offsets + slopes @ unknowns
+        applied, modes = _selection(candidates, limits)
+        residual = unknowns - applied
+        if np.abs(residual).max() <= slack:
+            return unknowns, modes
+        jacobian = np.eye(rows.size) - slopes[_CANDIDATE_OF_MODE[modes + 2], rows]
+        direction = -np.linalg.solve(jacobian, residual)
+        along = offsets + slopes @ (unknowns + direction)
+        kink = _first_change(candidates, along, modes, limits)
+        unknowns = unknowns + (1.0 if kink >= 1.0 else min(1.0, kink + 1e-9)) * direction
+    raise PhysicsError(f"t = {time:.4f} s: the drive's voltage, current and friction limits "
+                       "found no consistent set of limited servos")
+
+
+def _first_change(start: np.ndarray, end: np.ndarray, modes: np.ndarray,
+                  limits: np.ndarray) -> float:
+    """The first tau in [0, 1) at which the selection's modes change along the
+    candidates start + tau (end - start), each (5, n) and affine in tau; 1.0 if none."""
     difference = end - start
     with np.errstate(divide="ignore", invalid="ignore"):
         gaps = start[:, None, :] - start[None, :, :]
@@ -422,8 +373,7 @@ def _first_change(start: np.ndarray, end: np.ndarray, modes: np.ndarray) -> floa
     bounds = np.concatenate(([0.0], crossings, [1.0]))
     for low, high in itertools.pairwise(bounds):
         middle = 0.5 * (low + high)
-        if not np.array_equal(ElectromechanicalStep._selection(start + middle * difference)[1],
-                              modes):
+        if not np.array_equal(_selection(start + middle * difference, limits)[1], modes):
             return float(low)
     return 1.0
 

@@ -27,9 +27,9 @@ kg m^2 rings near 70 Hz), so, as the DC drives, it is not applied explicitly. It
 linearized about the step's start, tau(q0 + dt w') ~ tau(q0) - K dt w' with K the local
 stiffness (when it is positive, i.e. the rotor within a quarter tooth of an equilibrium),
 and the viscous terms are solved with the end-of-step rate through the base class's
-exact propagator; the load the rest of the rig put on the horns over the last step
-(known from how far the rates moved past the step's prediction) is carried into the
-solve, so that a held load sits at the stepper's true equilibrium.
+exact propagator; the load the rest of the rig puts on the horns (known from how far
+the rates moved past each step's prediction, smoothed over about 20 steps) is carried
+into the solve, so that a held load sits at the stepper's true equilibrium.
 
 Idealized: the chopper holds the current it can at every speed with no lag (the phase
 inductance is recorded but its rise time not modelled, so the pull-out torque above the
@@ -49,6 +49,10 @@ import numpy as np
 from rig.actuators import DriveTelemetry, ServoDrive
 
 __all__ = ["LostSteps", "StepperDrive", "StepperMotor"]
+
+LOAD_SMOOTHING = 0.05
+"""Share of each step's unexplained rate change (the rest of the rig's load) taken into
+the smoothed estimate carried into the next step (a 20-step time constant)."""
 
 MAX_RECORDED_EVENTS = 100
 """Lost-step events kept for metrics.json (the count per servo is always complete)."""
@@ -159,6 +163,7 @@ class StepperDrive(ServoDrive):
         self.lost_steps: list[LostSteps] = []
         self.lost_full_steps = np.zeros(6, dtype=np.int64)  # per servo, signed sum
         self._predicted_rates: np.ndarray | None = None
+        self._unexplained = np.zeros(6)  # smoothed rate change the step did not predict
         motor = self.motor
         # the tooth each rotor sits on relative to its command, from the start angles
         phase = motor.rotor_teeth * (motor.gear_ratio * np.asarray(angles, dtype=float)
@@ -182,10 +187,14 @@ class StepperDrive(ServoDrive):
         stiffness = teeth * (amplitude * np.cos(phase)
                              + 4.0 * motor.detent_torque * np.cos(detent))
         damping = n * n * (motor.viscous_damping + self.dt * np.maximum(stiffness, 0.0))
-        # the rest of the rig's torque on the horns (gravity, devices) over the last step,
-        # M (w - w predicted) / dt, carried into this one: without it a held load would
-        # sit off the stepper's equilibrium by the implicit terms' share of it
-        start = rates if self._predicted_rates is None else 2 * rates - self._predicted_rates
+        # the rest of the rig's torque on the horns (gravity, devices) shows as the rate
+        # change the last step did not predict; smoothed, it is carried into this one:
+        # without it a held load sits off the stepper's equilibrium by the implicit terms'
+        # share of it (4 % here), and unsmoothed it feeds the constraint solver's noise back
+        if self._predicted_rates is not None:
+            self._unexplained += LOAD_SMOOTHING * (rates - self._predicted_rates
+                                                   - self._unexplained)
+        start = rates + self._unexplained
         torque, self._predicted_rates = self._solve(start, n * rotor_torque, damping,
                                                     damping.tobytes())
         self.steps += 1

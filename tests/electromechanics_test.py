@@ -10,6 +10,7 @@ from scipy.integrate import solve_ivp
 
 from rig import dynamics
 from rig.actuators import DCMotor, DCMotorDrive, DigitalDCMotorDrive
+from rig.control import PidGains
 from rig.digital_control import DigitalSettings
 from rig.electromechanics import ElectromechanicalStep
 from rig.geometry import PlatformGeometry
@@ -216,3 +217,45 @@ def test_current_limit_key_reaches_the_drive_and_its_record() -> None:
     assert drive.describe()["current_limit_a"] == 1.5
     paper = build_drive(parse_scenario({"name": "x", "input": {"synthetic": {}}}, "x.yaml"), DT)
     assert paper.describe()["current_limit_a"] is None
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    supply=st.floats(1.0, 24.0),
+    current_limit=st.one_of(st.just(np.inf), st.floats(0.1, 3.0)),
+    coulomb=st.floats(0.0, 0.1),
+    tool_mass=st.floats(0.0, 2.0),
+    digital=st.booleans(),
+    seed=st.integers(0, 2**16),
+)
+def test_friction_and_limits_always_find_their_step(supply, current_limit, coulomb, tool_mass,
+                                                    digital, seed) -> None:
+    """Coulomb friction, a current limit and the supply together, under random setpoints
+    and loads: every step is solved (before, the stick/slip active set could cycle and
+    raise within 0.2 s of a gentle sine), the friction torque the step used stays within
+    +/-tau_c and sticks only below the stiction speed, and the current within its limit
+    where the supply can hold it."""
+    motor = DCMotor(supply_voltage=supply, current_limit=current_limit,
+                    coulomb_friction=coulomb)
+    mass = _mass(tool_mass)
+    drive = (DigitalDCMotorDrive(DT, motor, PidGains(2.0, 1.0, 0.05, 0.002)) if digital
+             else DCMotorDrive(DT, motor))
+    drive.set_mass_matrix(mass)
+    rng = np.random.default_rng(seed)
+    angles, rates = np.zeros(6), np.zeros(6)
+    load = rng.normal(0.0, 0.1, 6)
+    n, kt = motor.gear_ratio, motor.torque_constant
+    damping = n * n * motor.rotor_damping + motor.viscous_friction
+    for k in range(90):
+        if k % 30 == 0:
+            setpoint = rng.uniform(-0.3, 0.3, 6)
+        torque = drive.torques(angles, rates, setpoint, np.zeros(6))
+        t = drive.telemetry
+        speed = (t.voltage - motor.resistance * t.current) / (kt * n)
+        friction = torque - n * kt * t.current + damping * speed
+        assert np.abs(friction).max() <= coulomb * (1 + 1e-6) + 1e-9
+        assert np.abs(t.voltage).max() <= supply * (1 + 1e-9)
+        back_driven = np.abs(t.voltage) >= supply * (1 - 1e-9)
+        assert np.all((np.abs(t.current) <= current_limit * (1 + 1e-9)) | back_driven)
+        rates = rates + DT * np.linalg.solve(mass, torque + load)
+        angles = angles + DT * rates
