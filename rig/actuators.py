@@ -575,10 +575,8 @@ class DigitalDCMotorDrive(ArmatureDrive):
 
     def torques(self, angles, rates, setpoint, setpoint_rate, feedforward=None):
         if self.steps % self.steps_per_period == 0:
-            self._held = self.pid.sample(setpoint, angles)
-            self._held_at_supply = (np.abs(self._held) >= self.motor.supply_voltage
-                                    ).astype(np.int64)
-            self._any_at_supply = bool(self._held_at_supply.any())
+            self._any_at_supply = self.pid.sample_into(setpoint, angles, self._held,
+                                                       self._held_at_supply)
         self.steps += 1
         motor = self.motor
         if not self._any_limited:

@@ -110,7 +110,7 @@ class SampledPid:
         and the noise restarted from the seed."""
         self._state = np.zeros(24)  # [derivative, integral, last error, last command]
         self._delay_line = np.zeros((self.settings.delay_samples + 1, 6))
-        self._slot = 0
+        self._slot_of = np.zeros(1, dtype=np.int64)  # the delay line's next slot
         self._rng = np.random.default_rng(self.settings.seed)
         self._noise = np.zeros((0, 6))
         self._noise_at = 0
@@ -130,19 +130,44 @@ class SampledPid:
     def sample(self, setpoint: np.ndarray, angles: np.ndarray) -> np.ndarray:
         """Read the encoder, compute this period's command, and return the voltage to hold
         over the coming period (the command of ``delay_samples`` periods ago), V."""
+        held, at_supply = np.empty(6), np.empty(6, dtype=np.int64)
+        self.sample_into(setpoint, angles, held, at_supply)
+        return held
+
+    def sample_into(self, setpoint: np.ndarray, angles: np.ndarray, held: np.ndarray,
+                    at_supply: np.ndarray) -> bool:
+        """:meth:`sample` writing the held voltage into ``held`` (6,) and whether each is
+        at the supply into ``at_supply`` (6,) int; True if any is (one compiled call)."""
         gains, settings = self.gains, self.settings
-        command = np.empty(6)
         noise = self._next_noise() if settings.sensor_noise > 0.0 else self._no_noise
-        clamped = _pid_sample(setpoint, angles, noise, settings.resolution,
-                              self._state, gains.kp, gains.ki, self._beta, self._gamma,
-                              settings.period, self.supply_voltage, settings.dead_band,
-                              command)
         self.commands += 1
-        self.clamped_commands += clamped
-        line = self._delay_line
-        line[self._slot] = command
-        self._slot = (self._slot + 1) % line.shape[0]
-        return line[self._slot].copy()
+        return _sample_and_hold(setpoint, angles, noise, settings.resolution, self._state,
+                                gains.kp, gains.ki, self._beta, self._gamma, settings.period,
+                                self.supply_voltage, settings.dead_band, self.clamped_commands,
+                                self._delay_line, self._slot_of, held, at_supply)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _sample_and_hold(setpoint, angles, noise, resolution, state, kp, ki, beta, gamma, period,
+                     supply, dead_band, clamped_commands, delay_line, slot_of, held,
+                     at_supply) -> bool:
+    """One period (:func:`_pid_sample`), then the delay line: this period's command goes
+    in, the one ``delay_samples`` periods old comes out into ``held``."""
+    command = np.empty(6)
+    clamped = _pid_sample(setpoint, angles, noise, resolution, state, kp, ki, beta, gamma,
+                          period, supply, dead_band, command)
+    slot = slot_of[0]
+    any_at_supply = False
+    for j in range(6):
+        clamped_commands[j] += clamped[j]
+        delay_line[slot, j] = command[j]
+    slot = (slot + 1) % delay_line.shape[0]
+    slot_of[0] = slot
+    for j in range(6):
+        held[j] = delay_line[slot, j]
+        at_supply[j] = 1 if abs(held[j]) >= supply else 0
+        any_at_supply = any_at_supply or at_supply[j] == 1
+    return any_at_supply
 
 
 @numba.njit(cache=True, error_model="numpy")
