@@ -6,49 +6,51 @@ Over one step each servo j obeys, at the horn (n the gear ratio, k_e = K_t in SI
     L i_j'   = V_j - R i_j - k_e n w_j                     (the armature)
 
 with the drivetrain's gear efficiency eta, viscous friction b_v and Coulomb friction f,
-each off by default (f is -tau_c sign(w) while sliding and the stiff viscous
--tau_c w / v_s below the stiction speed v_s: a second active set), and the load the rest
-of the rig puts on the horns when a drive passes it (gravity, devices: PyBullet applies
-it; the step knows it from the last one, so that friction can hold against it). The
-driver sets V_j, constant over the step, in one of three ways, its *mode*:
+each off by default, and the load the rest of the rig puts on the horns when a drive
+passes it (gravity, devices: PyBullet applies it; the step knows it from the last one,
+so that friction can hold against it). The driver's voltage V_j and the friction torque
+f_j are held over the step. The equations are then linear with constant inputs, solved
+exactly by one matrix exponential in Van Loan's block form, which also gives the step
+averages <w> and <i>: both affine in x = [V, f].
 
-- free: the controller's law, V_j = V0_j - G <w>_j (the continuous PID, whose error sees
-  the servo's own motion within the step through its step-average rate <w>, an implicit
-  law; G = 0 for a digital controller, whose voltage is simply held over the step);
-- voltage-limited: V_j = +/-V_s, the supply;
-- current-limited: the driver lowers the voltage so that the armature's quasi-static
-  current stays at +/-I_max, V_j = +/-R I_max + k_e n <w>_j (not exposed yet, below).
+Each unknown is the middle of three candidates, each affine in x:
 
-The equations are linear with constant inputs, so the step is solved exactly by one
-matrix exponential in Van Loan's block form, which also gives the step averages <w> and
-<i>; these are affine in V, and every mode makes V affine in <w>, so a pattern of modes
-is one small linear solve. The applied torque is the step average
-eta n K_t <i> - (n^2 b + b_v) <w> + f: the constant torque that gives the rig the same
-velocity change. The reported current is <i>, the current that produced that torque, and
-the voltage V. So |V| <= V_s at every step and the torque lies on the motor's
-torque-speed line at V and <w>: never above what the motor gives at its supply and
-speed when the armature is quasi-static (L/R far below the step, paper Table 2; a slow
-armature lags that line, as a real one does).
+- V_j = mid(low, high, law): the law is the controller's, V0_j - G <w>_j (the
+  continuous PID, whose error sees the servo's own motion within the step through its
+  step-average rate, an implicit law; G = 0 for a digital controller, whose voltage is
+  simply held); high and low are the voltages at which the step-average current would
+  reach +I_max and -I_max (the driver's current limit), V_j + R (+/-I_max - <i>_j),
+  each clipped to the supply +/-V_s. So the driver applies the law unless it would pass
+  the supply (voltage-limited, mode +/-1) or the current limit (current-limited, +/-2:
+  the voltage held so that <i>_j = +/-I_max exactly).
+- f_j = mid(-tau_c, tau_c, -tau_c <w>_j / v_s): Coulomb friction opposing the motion
+  while sliding, and below the stiction speed v_s the stiff viscous regularization
+  (sticking: friction mode 0, a load below tau_c creeps at most at v_s).
 
-The pattern is an active set. It starts from the last step's, is solved, and each servo
-is checked: a free servo's law within the bounds of the supply at its speed; a limited
-servo's law still pushing past the bound it holds; a sliding servo still moving past
-the stiction speed, a sticking one not. Wrong modes are corrected all at once; should
-that cycle, one servo at a time (the first wrong one), for at most 3^6 + 8 tries in all.
-A step that finds no consistent pattern raises PhysicsError (none has been seen: the
-property tests search for one).
+A pattern of modes is one linear solve. It starts from the last step's and is corrected
+all at once while that finds new patterns; if it cycles, Katzenelson's path (`_path`)
+follows the piecewise-linear equation from there to its zero. The equations are
+coherently oriented (in currents and friction torques every piece's matrix is I + D C,
+D >= 0 diagonal, C the symmetric positive map from horn torques to step-average
+speeds), so the zero is unique and the path reaches it through finitely many pieces.
+That is why the earlier active sets failed: flipping whole servos cycled with a current
+limit on a light rig under the continuous law's large rate gain, and with Coulomb
+friction within 0.2 s of a gentle sine.
 
-Not exposed yet: the current-limited mode. Its code is here and a driver current limit
-is a field of ArmatureParameters, but the property test found steps (1 V supply, 1 A
-limit, the continuous law's large rate gain) where the active set cycles, so no drive
-or scenario sets one; every drive runs with I_max = infinity.
+The applied torque is the step average eta n K_t <i> - (n^2 b + b_v) <w> + f: the
+constant torque that gives the rig the same velocity change. The reported current is
+<i>, the current that produced that torque, and the voltage V. So |V| <= V_s and
+|<i>| <= I_max at every step (except where a load back-drives a servo past its no-load
+speed with the whole supply already against it: no voltage source can stop that
+current), and the torque lies on the motor's line at V and <w>.
 
-Idealized: the mode is chosen per step, not switched inside it (a servo that stops
+Idealized: the modes are chosen per step, not switched inside it (a servo that stops
 mid-step sticks from the step's start: its travel is short by at most
-tau_c dt^2 / (2 J)); the gear efficiency is the same both ways (no back-drive
-asymmetry); no backlash; the driver is an ideal voltage source within its limits (no
-PWM ripple, no dead time); gravity and the rig's other slow forces act through PyBullet,
-explicitly, as before.
+tau_c dt^2 / (2 J)); the current limit binds the step-average current, not the
+instantaneous one (with Table 2's L/R of 1.2 us they are the same); the gear efficiency
+is the same both ways (no back-drive asymmetry); no backlash; the driver is an ideal
+voltage source within its limits (no PWM ripple, no dead time); gravity and the rig's
+other slow forces act through PyBullet, explicitly, as before.
 """
 
 from __future__ import annotations
@@ -80,7 +82,7 @@ class ArmatureParameters:
     """What the step needs of a motor, its gear and its driver (SI).
 
     R, L, K_t, n, b (rotor damping) and V_s as in rig.actuators.DCMotor; I_max the
-    driver's current limit (not exposed yet, module docstring). The drivetrain's
+    driver's limit on the step-average current (module docstring). The drivetrain's
     non-idealities, each off by default: ``gear_efficiency`` eta scales the motor's torque
     at the horn (both ways: no back-drive asymmetry), ``viscous_friction`` b_v (N m s/rad)
     and ``coulomb_friction`` tau_c (N m) act at the horn; Coulomb friction is regularized
