@@ -149,7 +149,8 @@ class ActuatorSpec(_Strict):
     (none by default, as in the paper). ``kind: servo, model: NAME`` is a packaged servo
     of the actuator catalogue (rig.actuator_catalogue) under its own digital loop; its
     figures replace the motor, supply and controller keys. ``kind: stepper, model: NAME``
-    is a catalogue stepper under open-loop microstepping (rig.stepper).
+    is a catalogue stepper under open-loop microstepping (rig.stepper); its figures
+    replace the motor, supply, current limit and controller keys too.
     """
 
     kind: Literal["dc_motor", "ideal", "servo", "stepper"] = "dc_motor"
