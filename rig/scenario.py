@@ -146,11 +146,11 @@ class ActuatorSpec(_Strict):
     zero-order hold; its gains are ``gains: tuned`` (rig.control.digital_pid, the default)
     or ``gains: pid`` (the ``pid`` block, e.g. the paper's); ``dead_band_deg`` is the
     error it ignores. ``current_limit_a`` is the driver's limit on the armature current
-    (none by default, as in the paper). ``kind: servo, model: NAME`` is a packaged servo
-    of the actuator catalogue (rig.actuator_catalogue) under its own digital loop; its
-    figures replace the motor, supply and controller keys. ``kind: stepper, model: NAME``
-    is a catalogue stepper under open-loop microstepping (rig.stepper); its figures
-    replace the motor, supply, current limit and controller keys too.
+    (none by default, as in the paper; dc_motor only). ``kind: servo, model: NAME`` is a
+    packaged servo of the actuator catalogue (rig.actuator_catalogue) under its own
+    digital loop; its figures replace the motor, supply and controller keys.
+    ``kind: stepper, model: NAME`` is a catalogue stepper under open-loop microstepping
+    (rig.stepper); its figures replace them too.
     """
 
     kind: Literal["dc_motor", "ideal", "servo", "stepper"] = "dc_motor"
@@ -513,6 +513,10 @@ def parse_scenario(document: Any, source: str = "scenario") -> Scenario:
     elif actuator.model is not None:
         raise ScenarioError(f"{source}: rig.actuator.model is only for kind servo or "
                             f"stepper, got kind {actuator.kind}")
+    if actuator.current_limit_a is not None and actuator.kind != "dc_motor":
+        raise ScenarioError(f"{source}: rig.actuator.current_limit_a is only for kind "
+                            f"dc_motor (a catalogue actuator has its own driver), got kind "
+                            f"{actuator.kind}")
     if actuator.controller == "digital":
         ratio = scenario.rig.physics_hz / actuator.control_hz
         if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:

@@ -13,6 +13,7 @@ from rig.actuators import DCMotor, DCMotorDrive, DigitalDCMotorDrive
 from rig.control import PidGains
 from rig.digital_control import DigitalSettings
 from rig.electromechanics import ElectromechanicalStep
+from rig.errors import ScenarioError
 from rig.geometry import PlatformGeometry
 
 DT = 1e-3
@@ -217,6 +218,11 @@ def test_current_limit_key_reaches_the_drive_and_its_record() -> None:
     assert drive.describe()["current_limit_a"] == 1.5
     paper = build_drive(parse_scenario({"name": "x", "input": {"synthetic": {}}}, "x.yaml"), DT)
     assert paper.describe()["current_limit_a"] is None
+    with pytest.raises(ScenarioError, match=r"x.yaml: rig.actuator.current_limit_a is only "
+                                            r"for kind dc_motor"):
+        parse_scenario({"name": "x", "rig": {"actuator": {
+            "kind": "servo", "model": "XM430-W350", "current_limit_a": 1.0}},
+            "input": {"synthetic": {}}}, "x.yaml")
 
 
 @settings(max_examples=30, deadline=None)
