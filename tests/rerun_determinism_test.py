@@ -2,8 +2,9 @@
 
 README ("Deterministic outputs") says which bytes of recording.rrd differ between two runs
 and why: Rerun stamps ids and wall-clock times into every recording. Every other file is
-compared byte for byte; the two recordings with ``rerun rrd compare``, which compares
-their contents (entities, timelines, values) and ignores only the log_time timeline.
+compared byte for byte; the two recordings with ``rerun rrd compare --unordered``, which
+compares their contents (entities, timelines, values) and ignores only the log_time timeline
+and the order of the chunks (the SDK's background batcher cuts chunks at times of its own).
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def test_two_runs_give_the_same_bytes_and_the_same_recording(tmp_path: Path) -> 
             assert (tmp_path / "one" / relative).read_bytes() == \
                 (tmp_path / "two" / relative).read_bytes(), relative
     rerun = Path(sys.executable).with_name("rerun")
-    compared = subprocess.run([str(rerun), "rrd", "compare", str(tmp_path / "one" /
-                               "recording.rrd"), str(tmp_path / "two" / "recording.rrd")],
+    recordings = [str(tmp_path / out / "recording.rrd") for out in ("one", "two")]
+    compared = subprocess.run([str(rerun), "rrd", "compare", "--unordered", *recordings],
                               capture_output=True, text=True, timeout=120)
     assert compared.returncode == 0, compared.stderr
