@@ -254,6 +254,7 @@ def solve_legs(x, y, z, rotation, legs, scalars, sines, cosines, faults):
     r10, r11, r12 = rotation[1, 0], rotation[1, 1], rotation[1, 2]
     r20, r21, r22 = rotation[2, 0], rotation[2, 1], rotation[2, 2]
     offset = horn * horn - rod * rod
+    inverse_rod = 1.0 / rod
     feasible = True
     for i in range(6):
         px, py = legs[_PX, i], legs[_PY, i]
@@ -265,8 +266,8 @@ def solve_legs(x, y, z, rotation, legs, scalars, sines, cosines, faults):
         big_l = vx * vx + vy * vy + vz * vz + offset
         big_m = (2.0 * horn) * vz
         big_n = (2.0 * horn) * (dx * vx + dy * vy)
-        hypotenuse = math.sqrt(big_m * big_m + big_n * big_n)
-        ratio = big_l / hypotenuse
+        inverse_hypotenuse = 1.0 / math.sqrt(big_m * big_m + big_n * big_n)
+        ratio = big_l * inverse_hypotenuse
         if not abs(ratio) <= 1.0:
             sines[i] = cosines[i] = math.nan
             faults[i] = 1  # NO_REAL_SOLUTION
@@ -274,7 +275,7 @@ def solve_legs(x, y, z, rotation, legs, scalars, sines, cosines, faults):
             continue
         # Delta = alpha - beta with sin alpha = ratio, beta = atan2(N, M)
         cos_alpha = math.sqrt(1.0 - ratio * ratio)
-        cos_beta, sin_beta = big_m / hypotenuse, big_n / hypotenuse
+        cos_beta, sin_beta = big_m * inverse_hypotenuse, big_n * inverse_hypotenuse
         sin_d = ratio * cos_beta - cos_alpha * sin_beta
         cos_d = cos_alpha * cos_beta + ratio * sin_beta
         sines[i], cosines[i] = sin_d, cos_d
@@ -282,9 +283,9 @@ def solve_legs(x, y, z, rotation, legs, scalars, sines, cosines, faults):
         if cos_d * cos_middle + sin_d * sin_middle < cos_half:
             fault |= 2  # SERVO_RANGE
         # rod direction u = (P - M) / D
-        ux = (vx - horn * cos_d * dx) / rod
-        uy = (vy - horn * cos_d * dy) / rod
-        uz = (vz - horn * sin_d) / rod
+        ux = (vx - horn * cos_d * dx) * inverse_rod
+        uy = (vy - horn * cos_d * dy) * inverse_rod
+        uz = (vz - horn * sin_d) * inverse_rod
         s0x, s0y, s0z = legs[8, i], legs[9, i], legs[10, i]
         # horn end: u seen from the horn (turned back by Delta about the servo axis),
         # against the stud: sin of the rod's misalignment
@@ -309,9 +310,13 @@ def solve_legs(x, y, z, rotation, legs, scalars, sines, cosines, faults):
 @numba.njit(cache=True, error_model="numpy", nogil=True)
 def rotation_matrix(phi, theta, psi, out):
     """R = Rz(psi) Ry(theta) Rx(phi) into ``out`` (3, 3). Paper eq. 1. Compiled."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
+    rotation_of_cosines(math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
+                        math.cos(psi), math.sin(psi), out)
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
+def rotation_of_cosines(cf, sf, ct, st, cp, sp, out):
+    """:func:`rotation_matrix` from the cosines and sines of phi, theta and psi. Compiled."""
     out[0, 0], out[0, 1], out[0, 2] = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf
     out[1, 0], out[1, 1], out[1, 2] = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
     out[2, 0], out[2, 1], out[2, 2] = -st, ct * sf, ct * cf

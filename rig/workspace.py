@@ -449,6 +449,206 @@ def _faults_of_wrist_angles(angles, pivot_height, legs, scalars, model, clearanc
                      scalars, model, clearance, faults[n], per_leg, scratch)
 
 
+# The rod reference a search row carries (see _rods_clear), 39 numbers: R row by row
+# [0:9], the platform origin x, y, z [9:12], sin and cos of the servo angles [12:18] and
+# [18:24], the 15 rod distances [24:39].
+_REF_SIZE = 39
+_MOVE_SLACK = 1e-9  # m added to every move bound: covers the rounding of the bound itself
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
+def _rods_clear(x, y, z, rotation, sines, cosines, model, horn, home_height,
+                platform_radius, clearance, reference, faults, ends, rods):
+    """ROD_CLEARANCE bits of one pose whose legs are all feasible, against the last pose
+    whose rod distances were measured (``reference``, layout ``_REF_*``); compiled.
+
+    A point of rod i moves from the reference by (1 - s) dM_i + s dP_i, at most
+    m_i = max(|dM_i|, |dP|), where |dM_i| = horn sqrt(2 (1 - cos(Delta_i - Delta_ref)))
+    and every platform point moves by at most |dT| + r sqrt(3 - trace(R_ref^T R)) (the
+    2-norm of R - R_ref is 2 sin of half the angle between them; r the anchor radius).
+    A pair's distance is therefore at least its reference distance less m_i + m_j. Only
+    when that bound falls below the clearance for some pair are the 15 distances measured
+    (Ericson's segment distance, :func:`_segment_gap`); the pose becomes the reference.
+    ``ends`` (2, 6, 3) and ``rods`` (3, 6) are working space.
+    """
+    trace = 0.0
+    for a in range(3):
+        for b in range(3):
+            trace += reference[3 * a + b] * rotation[a, b]
+    shift = math.sqrt((x - reference[9]) ** 2 + (y - reference[10]) ** 2
+                      + (z - reference[11]) ** 2)
+    point_move = shift + platform_radius * math.sqrt(max(3.0 - trace, 0.0)) + _MOVE_SLACK
+    moves = rods[2]
+    for i in range(6):
+        turn = 1.0 - (cosines[i] * reference[18 + i] + sines[i] * reference[12 + i])
+        moves[i] = max(horn * math.sqrt(max(2.0 * turn, 0.0)) + _MOVE_SLACK, point_move)
+    near = False
+    pair = 0
+    for i in range(6):
+        for j in range(i + 1, 6):
+            if reference[24 + pair] - moves[i] - moves[j] < clearance:
+                near = True
+            pair += 1
+    if not near:
+        return True
+    tips, points = ends[0], ends[1]
+    for i in range(6):
+        for a in range(3):
+            tips[i, a] = model[0, i, a] + horn * (cosines[i] * model[1, i, a]
+                                                  + (sines[i] if a == 2 else 0.0))
+        points[i, 0] = x + (rotation[0, 0] * model[2, i, 0] + rotation[0, 1] * model[2, i, 1]
+                            + rotation[0, 2] * model[2, i, 2])
+        points[i, 1] = y + (rotation[1, 0] * model[2, i, 0] + rotation[1, 1] * model[2, i, 1]
+                            + rotation[1, 2] * model[2, i, 2])
+        points[i, 2] = z + home_height + (rotation[2, 0] * model[2, i, 0]
+                                          + rotation[2, 1] * model[2, i, 1]
+                                          + rotation[2, 2] * model[2, i, 2])
+    rod_i, rod_j = rods[0], rods[1]
+    feasible = True
+    pair = 0
+    for i in range(6):
+        for j in range(i + 1, 6):
+            for a in range(3):
+                rod_i[a], rod_j[a] = points[i, a] - tips[i, a], points[j, a] - tips[j, a]
+            distance = _segment_gap(tips[i], rod_i, tips[j], rod_j)
+            reference[24 + pair] = distance
+            pair += 1
+            if distance < clearance:
+                faults[i] |= ROD_CLEARANCE
+                faults[j] |= ROD_CLEARANCE
+                feasible = False
+    for a in range(3):
+        for b in range(3):
+            reference[3 * a + b] = rotation[a, b]
+    reference[9], reference[10], reference[11] = x, y, z
+    for i in range(6):
+        reference[12 + i], reference[18 + i] = sines[i], cosines[i]
+    return feasible
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
+def _wrist_faults(tilt_trig, psi, pivot_height, legs, scalars, model, platform_radius,
+                  clearance, reference, faults, rotation, trig, ends, rods):
+    """Fault bits (6,) of the wrist angles turned about the pivot (as
+    :func:`_faults_of_wrist_angles`), the rod check against the moving reference of
+    :func:`_rods_clear`. ``tilt_trig`` holds cos and sin of phi and of theta; ``rotation``
+    (3, 3), ``trig`` (2, 6), ``ends`` (2, 6, 3) and ``rods`` (3, 6) are working space.
+    Compiled."""
+    kinematics.rotation_of_cosines(tilt_trig[0], tilt_trig[1], tilt_trig[2], tilt_trig[3],
+                                   math.cos(psi), math.sin(psi), rotation)
+    x = -pivot_height * rotation[0, 2]
+    y = -pivot_height * rotation[1, 2]
+    z = -pivot_height * rotation[2, 2] + pivot_height
+    sines, cosines = trig[0], trig[1]
+    if not kinematics.solve_legs(x, y, z, rotation, legs, scalars, sines, cosines, faults):
+        return False
+    if not clearance > 0.0:
+        return True
+    return _rods_clear(x, y, z, rotation, sines, cosines, model, scalars[0], scalars[2],
+                       platform_radius, clearance, reference, faults, ends, rods)
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True)
+def _search_rows(starts, directions, pivot_height, legs, scalars, model, platform_radius,
+                 clearance, scan_step, search_limit, steps, halvings, extent, binding):
+    """:func:`_outward_extent` of the wrist constraints, compiled, one row after the
+    other: the same scan points and bisection midpoints, so the same extents and
+    binding faults; each row's rod reference starts at home."""
+    faults = np.empty(6, dtype=np.uint8)
+    rotation, trig = np.empty((3, 3)), np.empty((2, 6))
+    ends, rods = np.empty((2, 6, 3)), np.empty((3, 6))
+    reference = np.empty(_REF_SIZE)
+    home_distances = model[5].reshape(-1)
+    angle, tilt_trig = np.empty(3), np.empty(4)
+    for n in range(starts.shape[0]):
+        reference[:] = 0.0
+        reference[0] = reference[4] = reference[8] = 1.0  # R = I
+        reference[18:24] = 1.0  # cos(Delta) = 1
+        reference[24:39] = home_distances[:15]
+        start, direction = starts[n], directions[n]
+        psi_only = direction[0] == 0.0 and direction[1] == 0.0
+        stage, k, lower, upper, halved = 0, 0, 0.0, 0.0, 0
+        s = 0.0
+        while True:
+            # stage 0: the start; 1: the outward scan; 2: the bisection
+            for a in range(3):
+                angle[a] = start[a] + s * direction[a] if stage else start[a]
+            if stage == 0 or not psi_only:  # the tilt's trigonometry, once for a psi row
+                tilt_trig[0], tilt_trig[1] = math.cos(angle[0]), math.sin(angle[0])
+                tilt_trig[2], tilt_trig[3] = math.cos(angle[1]), math.sin(angle[1])
+            feasible = _wrist_faults(
+                tilt_trig, angle[2], pivot_height, legs, scalars, model, platform_radius,
+                clearance, reference, faults, rotation, trig, ends, rods)
+            if stage == 0:
+                binding[n, :] = faults
+                if not feasible:
+                    extent[n] = math.nan
+                    break
+                stage = 1
+            elif stage == 1:
+                if not feasible:
+                    lower, upper = (k - 1) * scan_step, s
+                    binding[n, :] = faults
+                    stage = 2
+                elif k == steps:
+                    extent[n] = search_limit
+                    break
+            else:
+                if feasible:
+                    lower = s
+                else:
+                    upper = s
+                    binding[n, :] = faults
+                halved += 1
+            if stage == 1:
+                k += 1
+                s = min(k * scan_step, search_limit)
+            elif halved < halvings:
+                s = 0.5 * (lower + upper)
+            else:
+                extent[n] = lower
+                break
+
+
+_SEARCH_BLOCK = 2048  # rows of the compiled search a thread takes at a time
+
+
+def _compiled_extent(
+    geometry: PlatformGeometry,
+    starts: np.ndarray,
+    directions: np.ndarray,
+    settings: WorkspaceSettings,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_outward_extent` of :func:`wrist_constraint_faults`, in one compiled pass
+    per block of rows (:func:`_search_rows`), blocks shared between the cores."""
+    starts = np.ascontiguousarray(starts, dtype=float)
+    directions = np.ascontiguousarray(directions, dtype=float)
+    legs, scalars = kinematics.leg_constants(geometry)
+    model, clearance = _rod_model(geometry), _clearance(settings)
+    anchor_radius = float(np.linalg.norm(geometry.platform_anchors, axis=1).max())
+    steps = math.ceil(settings.search_limit / settings.scan_step - 1e-9)
+    halvings = max(0, math.ceil(math.log2(settings.scan_step / settings.tolerance)))
+    count = len(starts)
+    extent = np.empty(count)
+    binding = np.zeros((count, 6), dtype=np.uint8)
+
+    def search(start: int) -> None:
+        block = slice(start, start + _SEARCH_BLOCK)
+        _search_rows(starts[block], directions[block], settings.pivot_height, legs, scalars,
+                     model, anchor_radius, clearance, settings.scan_step,
+                     settings.search_limit, steps, halvings, extent[block], binding[block])
+
+    blocks = range(0, count, _SEARCH_BLOCK)
+    workers = min(os.cpu_count() or 1, len(blocks))
+    if workers > 1:  # the kernel releases the GIL
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(search, blocks))
+    else:
+        for start in blocks:
+            search(start)
+    return extent, binding
+
+
 def _clearance(settings: WorkspaceSettings) -> float:
     """The rod clearance the compiled check applies (0: no rod check)."""
     return settings.rod_clearance if settings.check_rod_crossing else 0.0
@@ -835,29 +1035,24 @@ def map_workspace(
     settings = WorkspaceSettings() if settings is None else settings
     tilt = spiral_points(settings) if settings.mode == "spiral" else grid_points(settings)
 
-    def faults_of(angles: np.ndarray) -> np.ndarray:
-        return wrist_constraint_faults(geometry, angles, settings)
-
     count = len(tilt)
     starts = np.concatenate([tilt, np.zeros((count, 1))], axis=1)
-    start_faults = faults_of(starts)
     supr_axis = np.array([0.0, 0.0, 1.0])
-    extent, faults = _outward_extent(
-        faults_of,
-        np.concatenate([starts, starts]),
-        np.concatenate([start_faults, start_faults]),
-        np.concatenate([np.broadcast_to(-supr_axis, (count, 3)),
-                        np.broadcast_to(supr_axis, (count, 3))]),
+    # both directions of a tilt point side by side, so that a block holds neighbours
+    extent, faults = _compiled_extent(
+        geometry,
+        np.repeat(starts, 2, axis=0),
+        np.tile(np.stack([-supr_axis, supr_axis]), (count, 1)),
         settings,
     )
+    extent = np.concatenate([extent[0::2], extent[1::2]])
+    faults = np.concatenate([faults[0::2], faults[1::2]])
 
     # the limits along the axes: abad -, abad +, exfl -, exfl +, supr - and + at the centre
     unit = np.eye(3)
     home = np.zeros((6, 3))
-    limits, limit_faults = _outward_extent(
-        faults_of, home, faults_of(home), np.concatenate([-unit, unit])[[0, 3, 1, 4, 2, 5]],
-        settings,
-    )
+    limits, limit_faults = _compiled_extent(
+        geometry, home, np.concatenate([-unit, unit])[[0, 3, 1, 4, 2, 5]], settings)
     signed = [
         WorkspaceLimit(float(np.nan_to_num(limits[k])) * (-1.0 if k % 2 == 0 else 1.0),
                        limit_faults[k])
