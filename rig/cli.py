@@ -149,6 +149,7 @@ def _workspace_command(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from rig.geometry import PlatformGeometry
+    from rig.rig_bodies import body_model
     from rig.scenario import WorkspaceSpec, validate_options
     from rig.staging import StagedFolder
     from rig.workspace import (
@@ -166,6 +167,7 @@ def _workspace_command(args: argparse.Namespace) -> int:
         "--extent-deg": ("extent_deg", args.extent_deg),
         "--pivot-height-mm": ("pivot_height_mm", args.pivot_height_mm),
         "--hand-length-mm": ("hand_length_mm", args.hand_length_mm),
+        "--servo-bodies": ("servo_bodies", args.servo_bodies),
     }, "workspace")
     settings = WorkspaceSettings(
         mode=spec.method,
@@ -175,6 +177,7 @@ def _workspace_command(args: argparse.Namespace) -> int:
         pivot_height=1e-3 * spec.pivot_height_mm,
         hand_length=1e-3 * spec.hand_length_mm,
         check_rod_crossing=not args.no_rod_check,
+        bodies=None if spec.servo_bodies is None else body_model(spec.servo_bodies),
     )
     with StagedFolder(out, args.force) as staged:  # reserved before the map is computed
         workspace = map_workspace(PlatformGeometry(), settings)
@@ -560,6 +563,9 @@ def _parser() -> argparse.ArgumentParser:
                            help="platform-to-fingertip distance (default 150)")
     workspace.add_argument("--no-rod-check", action="store_true",
                            help="do not require the rods to keep their clearance")
+    workspace.add_argument("--servo-bodies", metavar="MODEL", default=None,
+                           help="also check a catalogue servo's bodies, the plates and the "
+                                "horns for contact (e.g. MG996R; see `tremor-rig actuators`)")
     workspace.add_argument("--force", action="store_true",
                            help="replace DIR if it exists")
     workspace.set_defaults(handler=_workspace_command)

@@ -233,6 +233,7 @@ def run_workspace(scenario: Scenario, out_dir: Path, force: bool = False,
                   staged: StagedFolder | None = None) -> dict[str, Any]:
     """``mode: workspace``: the paper's workspace map (rig.workspace), written atomically
     (into ``staged`` when the caller has reserved the folder already)."""
+    from rig.rig_bodies import body_model
     from rig.workspace import WorkspaceSettings, map_workspace, write_workspace_files
 
     spec = scenario.workspace
@@ -241,6 +242,7 @@ def run_workspace(scenario: Scenario, out_dir: Path, force: bool = False,
         tolerance=math.radians(spec.tolerance_deg), extent=math.radians(spec.extent_deg),
         pivot_height=spec.pivot_height_mm * 1e-3, hand_length=spec.hand_length_mm * 1e-3,
         check_rod_crossing=spec.check_rod_crossing,
+        bodies=None if spec.servo_bodies is None else body_model(spec.servo_bodies),
     )
     staged = staged or StagedFolder(out_dir, force)
     workspace = map_workspace(build_geometry(scenario), settings)

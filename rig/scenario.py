@@ -348,6 +348,22 @@ class WorkspaceSpec(_Strict):
     pivot_height_mm: float = Field(0.0, ge=-1000, le=1000)
     hand_length_mm: float = Field(150.0, gt=0, le=2000)
     check_rod_crossing: bool = True
+    servo_bodies: str | None = Field(
+        None, description="Catalogue servo (`tremor-rig actuators`) whose body, with the "
+        "plates and horns, the map also checks for contact (rig.rig_bodies); none by default")
+
+    @field_validator("servo_bodies")
+    @classmethod
+    def _known_servo(cls, value: str | None) -> str | None:
+        from importlib import resources
+
+        if value is None:
+            return value
+        layouts = yaml.safe_load(
+            resources.files("rig").joinpath("catalogue/servo_bodies.yaml").read_text())
+        if value not in layouts:
+            raise ValueError(f"no servo body {value!r}; known: {', '.join(layouts)}")
+        return value
 
     @model_validator(mode="after")
     def _bounded(self) -> WorkspaceSpec:

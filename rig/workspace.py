@@ -44,11 +44,21 @@ from rig import kinematics
 from rig.errors import ScenarioError
 from rig.geometry import PlatformGeometry
 from rig.kinematics import LegFault
+from rig.rig_bodies import (
+    SERVO_ROW,
+    BodyModel,
+    body_array,
+    rod_disc_contact,
+    segment_box_gap,
+)
 from rig.staging import StagedFolder
 
 __all__ = [
+    "HORN_CLASH",
     "MODES",
+    "PLATE",
     "ROD_CLEARANCE",
+    "SERVO_BODY",
     "SEVERE_TREMOR_FINGERTIP_AMPLITUDE",
     "WorkspaceLimit",
     "WorkspaceMap",
@@ -78,8 +88,18 @@ ROD_CLEARANCE: int = 1 << max(int(flag) for flag in LegFault).bit_length()
 #: flexion/extension (Matsumoto et al. 2001, cited in the paper's section 3.1).
 SEVERE_TREMOR_FINGERTIP_AMPLITUDE: float = 0.10
 
+#: Fault bits of the collision checks (``settings.bodies``, rig.rig_bodies): the leg's
+#: rod touches a servo body, the leg's rod touches a plate (lower or upper platform), the
+#: leg's horn touches another horn (both legs get the bit).
+SERVO_BODY: int = ROD_CLEARANCE << 1
+PLATE: int = ROD_CLEARANCE << 2
+HORN_CLASH: int = ROD_CLEARANCE << 3
+
 _FAULT_NAMES: dict[int, str] = {int(flag): str(flag.name) for flag in LegFault if flag}
 _FAULT_NAMES[ROD_CLEARANCE] = "ROD_CLEARANCE"
+_FAULT_NAMES[SERVO_BODY] = "SERVO_BODY"
+_FAULT_NAMES[PLATE] = "PLATE"
+_FAULT_NAMES[HORN_CLASH] = "HORN_CLASH"
 
 # the 15 pairs of rods, as two index arrays
 _PAIR_I, _PAIR_J = (np.array(side) for side in zip(*(
@@ -134,6 +154,9 @@ class WorkspaceSettings:
         (default True).
     rod_clearance
         Smallest distance between two rod axes, m (default 8 mm: twice a 4 mm rod radius).
+    bodies
+        Also check the solid parts for contact (rig.rig_bodies: rods against servo
+        bodies and plates, horns against horns); None (default) checks none.
     """
 
     mode: WorkspaceMode = "spiral"
@@ -148,6 +171,7 @@ class WorkspaceSettings:
     hand_length: float = 0.15
     check_rod_crossing: bool = True
     rod_clearance: float = 8.0e-3
+    bodies: BodyModel | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -210,6 +234,7 @@ class WorkspaceSettings:
             "hand_length_mm": 1e3 * self.hand_length,
             "check_rod_crossing": self.check_rod_crossing,
             "rod_clearance_mm": 1e3 * self.rod_clearance,
+            "servo_bodies": None if self.bodies is None else self.bodies.servo,
         }
 
 
@@ -457,8 +482,112 @@ _MOVE_SLACK = 1e-9  # m added to every move bound: covers the rounding of the bo
 
 
 @numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
+def _rod_ends(x, y, z, rotation, sines, cosines, model, horn, home_height, ends):
+    """Horn tips M_i and platform points P_i (base frame) into ``ends`` (2, 6, 3)."""
+    tips, points = ends[0], ends[1]
+    for i in range(6):
+        for a in range(3):
+            tips[i, a] = model[0, i, a] + horn * (cosines[i] * model[1, i, a]
+                                                  + (sines[i] if a == 2 else 0.0))
+        points[i, 0] = x + (rotation[0, 0] * model[2, i, 0] + rotation[0, 1] * model[2, i, 1]
+                            + rotation[0, 2] * model[2, i, 2])
+        points[i, 1] = y + (rotation[1, 0] * model[2, i, 0] + rotation[1, 1] * model[2, i, 1]
+                            + rotation[1, 2] * model[2, i, 2])
+        points[i, 2] = z + home_height + (rotation[2, 0] * model[2, i, 0]
+                                          + rotation[2, 1] * model[2, i, 1]
+                                          + rotation[2, 2] * model[2, i, 2])
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True)
+def _bodies_clear(x, y, z, rotation, ends, bodies, faults, work):
+    """SERVO_BODY, PLATE and HORN_CLASH bits of one pose from its rod ends ``ends``
+    (2, 6, 3) and the solid parts ``bodies`` (rig.rig_bodies.body_array); True when
+    nothing touches. ``work`` (8, 3) is working space. Compiled."""
+    tips, points = ends[0], ends[1]
+    scalars = 6 * SERVO_ROW
+    rod_radius, horn_radius = bodies[scalars], bodies[scalars + 1]
+    near, far, span, low, high = work[0], work[1], work[2], work[3], work[4]
+    # every body spans the same heights (w is vertical): only the piece of a rod within
+    # the rod's radius of them can touch one, and only a body whose footprint is near it
+    body_low, body_high = bodies[13] - rod_radius, bodies[16] + rod_radius
+    clear = True
+    for i in range(6):
+        dz = points[i, 2] - tips[i, 2]
+        t0, t1 = 0.0, 1.0
+        if dz != 0.0:
+            t0, t1 = (body_low - tips[i, 2]) / dz, (body_high - tips[i, 2]) / dz
+            if t0 > t1:
+                t0, t1 = t1, t0
+            t0, t1 = max(t0, 0.0), min(t1, 1.0)
+        elif not body_low <= tips[i, 2] <= body_high:
+            t0, t1 = 1.0, 0.0
+        for j in range(6):  # rod i against the body of servo j, in the body's axes
+            if t0 > t1:
+                break
+            row = SERVO_ROW * j
+            x0 = tips[i, 0] + t0 * (points[i, 0] - tips[i, 0]) - bodies[row + 18]
+            y0 = tips[i, 1] + t0 * (points[i, 1] - tips[i, 1]) - bodies[row + 19]
+            sx = (t1 - t0) * (points[i, 0] - tips[i, 0])
+            sy = (t1 - t0) * (points[i, 1] - tips[i, 1])
+            length = sx * sx + sy * sy
+            t = min(max(-(x0 * sx + y0 * sy) / length, 0.0), 1.0) if length > 0.0 else 0.0
+            if math.hypot(x0 + t * sx, y0 + t * sy) >= bodies[row + 20] + rod_radius:
+                continue
+            apart = False
+            for c in range(3):
+                axis = 3 + 3 * c
+                near[c] = ((tips[i, 0] - bodies[row]) * bodies[row + axis]
+                           + (tips[i, 1] - bodies[row + 1]) * bodies[row + axis + 1]
+                           + (tips[i, 2] - bodies[row + 2]) * bodies[row + axis + 2])
+                far[c] = ((points[i, 0] - bodies[row]) * bodies[row + axis]
+                          + (points[i, 1] - bodies[row + 1]) * bodies[row + axis + 1]
+                          + (points[i, 2] - bodies[row + 2]) * bodies[row + axis + 2])
+                low[c], high[c] = bodies[row + 12 + c], bodies[row + 15 + c]
+                if (min(near[c], far[c]) > high[c] + rod_radius
+                        or max(near[c], far[c]) < low[c] - rod_radius):
+                    apart = True
+                    break
+            if apart:
+                continue
+            for c in range(3):
+                span[c] = far[c] - near[c]
+            if segment_box_gap(near, span, low, high) < rod_radius:
+                faults[i] |= SERVO_BODY
+                clear = False
+        # the lower platform's plates, about the base z axis
+        if rod_disc_contact(tips[i], points[i], bodies[scalars + 2], bodies[scalars + 3],
+                            bodies[scalars + 4], rod_radius, work[5:7]):
+            faults[i] |= PLATE
+            clear = False
+        # the upper plate, in the platform frame: R^T (X - origin)
+        for c in range(3):
+            near[c] = (rotation[0, c] * (tips[i, 0] - x) + rotation[1, c] * (tips[i, 1] - y)
+                       + rotation[2, c] * (tips[i, 2] - z))
+            far[c] = (rotation[0, c] * (points[i, 0] - x)
+                      + rotation[1, c] * (points[i, 1] - y)
+                      + rotation[2, c] * (points[i, 2] - z))
+        if rod_disc_contact(near, far, bodies[scalars + 5], bodies[scalars + 6],
+                            bodies[scalars + 7], rod_radius, work[5:7]):
+            faults[i] |= PLATE
+            clear = False
+    for k in range(3):  # the horn pairs that can touch: B_i - M_i against B_j - M_j
+        i, j = int(bodies[scalars + 10 + 2 * k]), int(bodies[scalars + 11 + 2 * k])
+        if i < 0:
+            break
+        root_i = bodies[SERVO_ROW * i:SERVO_ROW * i + 3]
+        root_j = bodies[SERVO_ROW * j:SERVO_ROW * j + 3]
+        for c in range(3):
+            near[c], far[c] = tips[i, c] - root_i[c], tips[j, c] - root_j[c]
+        if _segment_gap(root_i, near, root_j, far) < 2.0 * horn_radius:
+            faults[i] |= HORN_CLASH
+            faults[j] |= HORN_CLASH
+            clear = False
+    return clear
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def _rods_clear(x, y, z, rotation, sines, cosines, model, horn, home_height,
-                platform_radius, clearance, reference, faults, ends, rods):
+                platform_radius, clearance, reference, faults, ends, rods, have_ends):
     """ROD_CLEARANCE bits of one pose whose legs are all feasible, against the last pose
     whose rod distances were measured (``reference``, layout ``_REF_*``); compiled.
 
@@ -469,7 +598,8 @@ def _rods_clear(x, y, z, rotation, sines, cosines, model, horn, home_height,
     A pair's distance is therefore at least its reference distance less m_i + m_j. Only
     when that bound falls below the clearance for some pair are the 15 distances measured
     (Ericson's segment distance, :func:`_segment_gap`); the pose becomes the reference.
-    ``ends`` (2, 6, 3) and ``rods`` (3, 6) are working space.
+    ``ends`` (2, 6, 3) holds the rod ends when ``have_ends``, else is working space as
+    ``rods`` (3, 6) is.
     """
     trace = 0.0
     for a in range(3):
@@ -492,17 +622,8 @@ def _rods_clear(x, y, z, rotation, sines, cosines, model, horn, home_height,
     if not near:
         return True
     tips, points = ends[0], ends[1]
-    for i in range(6):
-        for a in range(3):
-            tips[i, a] = model[0, i, a] + horn * (cosines[i] * model[1, i, a]
-                                                  + (sines[i] if a == 2 else 0.0))
-        points[i, 0] = x + (rotation[0, 0] * model[2, i, 0] + rotation[0, 1] * model[2, i, 1]
-                            + rotation[0, 2] * model[2, i, 2])
-        points[i, 1] = y + (rotation[1, 0] * model[2, i, 0] + rotation[1, 1] * model[2, i, 1]
-                            + rotation[1, 2] * model[2, i, 2])
-        points[i, 2] = z + home_height + (rotation[2, 0] * model[2, i, 0]
-                                          + rotation[2, 1] * model[2, i, 1]
-                                          + rotation[2, 2] * model[2, i, 2])
+    if not have_ends:
+        _rod_ends(x, y, z, rotation, sines, cosines, model, horn, home_height, ends)
     rod_i, rod_j = rods[0], rods[1]
     feasible = True
     pair = 0
@@ -528,12 +649,13 @@ def _rods_clear(x, y, z, rotation, sines, cosines, model, horn, home_height,
 
 @numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def _wrist_faults(tilt_trig, psi, pivot_height, legs, scalars, model, platform_radius,
-                  clearance, reference, faults, rotation, trig, ends, rods):
+                  clearance, bodies, reference, faults, rotation, trig, ends, rods, work):
     """Fault bits (6,) of the wrist angles turned about the pivot (as
     :func:`_faults_of_wrist_angles`), the rod check against the moving reference of
-    :func:`_rods_clear`. ``tilt_trig`` holds cos and sin of phi and of theta; ``rotation``
-    (3, 3), ``trig`` (2, 6), ``ends`` (2, 6, 3) and ``rods`` (3, 6) are working space.
-    Compiled."""
+    :func:`_rods_clear`, and the solid parts (:func:`_bodies_clear`) when ``bodies``
+    is not empty. ``tilt_trig`` holds cos and sin of phi and of theta; ``rotation``
+    (3, 3), ``trig`` (2, 6), ``ends`` (2, 6, 3), ``rods`` (3, 6) and ``work`` (8, 3) are
+    working space. Compiled."""
     kinematics.rotation_of_cosines(tilt_trig[0], tilt_trig[1], tilt_trig[2], tilt_trig[3],
                                    math.cos(psi), math.sin(psi), rotation)
     x = -pivot_height * rotation[0, 2]
@@ -542,21 +664,30 @@ def _wrist_faults(tilt_trig, psi, pivot_height, legs, scalars, model, platform_r
     sines, cosines = trig[0], trig[1]
     if not kinematics.solve_legs(x, y, z, rotation, legs, scalars, sines, cosines, faults):
         return False
-    if not clearance > 0.0:
-        return True
-    return _rods_clear(x, y, z, rotation, sines, cosines, model, scalars[0], scalars[2],
-                       platform_radius, clearance, reference, faults, ends, rods)
+    with_bodies = bodies.shape[0] > 0
+    if with_bodies:
+        _rod_ends(x, y, z, rotation, sines, cosines, model, scalars[0], scalars[2], ends)
+    clear = True
+    if clearance > 0.0:
+        clear = _rods_clear(x, y, z, rotation, sines, cosines, model, scalars[0],
+                            scalars[2], platform_radius, clearance, reference, faults, ends,
+                            rods, with_bodies)
+    if with_bodies:
+        clear = _bodies_clear(x, y, z + scalars[2], rotation, ends, bodies, faults,
+                              work) and clear
+    return clear
 
 
 @numba.njit(cache=True, error_model="numpy", nogil=True)
 def _search_rows(starts, directions, pivot_height, legs, scalars, model, platform_radius,
-                 clearance, scan_step, search_limit, steps, halvings, extent, binding):
+                 clearance, bodies, scan_step, search_limit, steps, halvings, extent,
+                 binding):
     """:func:`_outward_extent` of the wrist constraints, compiled, one row after the
     other: the same scan points and bisection midpoints, so the same extents and
     binding faults; each row's rod reference starts at home."""
     faults = np.empty(6, dtype=np.uint8)
     rotation, trig = np.empty((3, 3)), np.empty((2, 6))
-    ends, rods = np.empty((2, 6, 3)), np.empty((3, 6))
+    ends, rods, work = np.empty((2, 6, 3)), np.empty((3, 6)), np.empty((8, 3))
     reference = np.empty(_REF_SIZE)
     home_distances = model[5].reshape(-1)
     angle, tilt_trig = np.empty(3), np.empty(4)
@@ -578,7 +709,7 @@ def _search_rows(starts, directions, pivot_height, legs, scalars, model, platfor
                 tilt_trig[2], tilt_trig[3] = math.cos(angle[1]), math.sin(angle[1])
             feasible = _wrist_faults(
                 tilt_trig, angle[2], pivot_height, legs, scalars, model, platform_radius,
-                clearance, reference, faults, rotation, trig, ends, rods)
+                clearance, bodies, reference, faults, rotation, trig, ends, rods, work)
             if stage == 0:
                 binding[n, :] = faults
                 if not feasible:
@@ -626,6 +757,7 @@ def _compiled_extent(
     legs, scalars = kinematics.leg_constants(geometry)
     model, clearance = _rod_model(geometry), _clearance(settings)
     anchor_radius = float(np.linalg.norm(geometry.platform_anchors, axis=1).max())
+    bodies = _bodies(geometry, settings)
     steps = math.ceil(settings.search_limit / settings.scan_step - 1e-9)
     halvings = max(0, math.ceil(math.log2(settings.scan_step / settings.tolerance)))
     count = len(starts)
@@ -635,7 +767,7 @@ def _compiled_extent(
     def search(start: int) -> None:
         block = slice(start, start + _SEARCH_BLOCK)
         _search_rows(starts[block], directions[block], settings.pivot_height, legs, scalars,
-                     model, anchor_radius, clearance, settings.scan_step,
+                     model, anchor_radius, clearance, bodies, settings.scan_step,
                      settings.search_limit, steps, halvings, extent[block], binding[block])
 
     blocks = range(0, count, _SEARCH_BLOCK)
@@ -649,6 +781,32 @@ def _compiled_extent(
     return extent, binding
 
 
+@numba.njit(cache=True, error_model="numpy", nogil=True)
+def _body_faults_of_poses(poses, legs, scalars, model, bodies, faults):
+    """OR the collision bits (:func:`_bodies_clear`) into ``faults`` (N, 6) for the poses
+    (N, 6) whose legs are all feasible; compiled."""
+    rotation, trig = np.empty((3, 3)), np.empty((2, 6))
+    ends, work = np.empty((2, 6, 3)), np.empty((8, 3))
+    leg_faults = np.empty(6, dtype=np.uint8)
+    for n in range(poses.shape[0]):
+        pose = poses[n]
+        kinematics.rotation_matrix(pose[3], pose[4], pose[5], rotation)
+        if not kinematics.solve_legs(pose[0], pose[1], pose[2], rotation, legs, scalars,
+                                     trig[0], trig[1], leg_faults):
+            continue
+        _rod_ends(pose[0], pose[1], pose[2], rotation, trig[0], trig[1], model, scalars[0],
+                  scalars[2], ends)
+        _bodies_clear(pose[0], pose[1], pose[2] + scalars[2], rotation, ends, bodies,
+                      faults[n], work)
+
+
+def _bodies(geometry: PlatformGeometry, settings: WorkspaceSettings) -> np.ndarray:
+    """The solid parts the compiled checks take (empty: no collision check)."""
+    if settings.bodies is None:
+        return np.zeros(0)
+    return body_array(geometry, settings.bodies)
+
+
 def _clearance(settings: WorkspaceSettings) -> float:
     """The rod clearance the compiled check applies (0: no rod check)."""
     return settings.rod_clearance if settings.check_rod_crossing else 0.0
@@ -659,14 +817,18 @@ def constraint_faults(
 ) -> np.ndarray:
     """Fault bits per pose and leg, (N, 6) uint8: ``LegFault`` bits and ROD_CLEARANCE.
 
-    The rod clearance (when ``settings.check_rod_crossing``) is checked only for poses
-    whose legs are otherwise all feasible: a leg without a real solution has no rod.
-    One compiled pass per pose (:func:`_pose_faults`).
+    The rod clearance (when ``settings.check_rod_crossing``) and the solid parts (when
+    ``settings.bodies``) are checked only for poses whose legs are otherwise all
+    feasible: a leg without a real solution has no rod. One compiled pass per pose
+    (:func:`_pose_faults`, then :func:`_bodies_clear`).
     """
     poses = np.ascontiguousarray(kinematics._as_poses(poses))
     legs, scalars = kinematics.leg_constants(geometry)
     faults = np.empty((len(poses), 6), dtype=np.uint8)
     _faults_of_poses(poses, legs, scalars, _rod_model(geometry), _clearance(settings), faults)
+    if settings.bodies is not None:
+        _body_faults_of_poses(poses, legs, scalars, _rod_model(geometry),
+                              _bodies(geometry, settings), faults)
     return faults
 
 
@@ -693,6 +855,9 @@ def wrist_constraint_faults(
     else:
         for start in starts:
             check(start)
+    if settings.bodies is not None:
+        _body_faults_of_poses(poses_about_pivot(angles, settings.pivot_height), legs, scalars,
+                              model, _bodies(geometry, settings), faults)
     return faults
 
 
@@ -955,6 +1120,8 @@ class WorkspaceMap:
                 "ball_joint_limit_deg": math.degrees(self.geometry.ball_joint_limit),
                 "rod_clearance_mm": 1e3 * self.settings.rod_clearance
                 if self.settings.check_rod_crossing else None,
+                "servo_bodies": None if self.settings.bodies is None
+                else self.settings.bodies.to_dict(self.geometry),
             },
             "settings": self.settings.to_dict(),
         }
@@ -1128,8 +1295,10 @@ def _capacity_figure(workspace: WorkspaceMap, path: Path) -> None:
     summary = workspace.summary()
     limits = summary["tilt_limits_deg"]
     assert isinstance(limits, dict)
+    bodies = workspace.settings.bodies
+    checked = "" if bodies is None else f", {bodies.servo} bodies, plates and horns checked"
     figure.suptitle(
-        f"Workspace ({workspace.settings.mode}, {len(workspace.tilt)} points): "
+        f"Workspace ({workspace.settings.mode}, {len(workspace.tilt)} points{checked}): "
         f"SU/PR at centre +/-{summary['supr_capacity_center_deg']:.2f} deg; tilt limits "
         f"abad [{limits['abad'][0]:.2f}, {limits['abad'][1]:.2f}], exfl "
         f"[{limits['exfl'][0]:.2f}, {limits['exfl'][1]:.2f}] deg (paper Fig. 10)"
