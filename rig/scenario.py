@@ -362,7 +362,7 @@ class WorkspaceSpec(_Strict):
         layouts = yaml.safe_load(
             resources.files("rig").joinpath("catalogue/servo_bodies.yaml").read_text())
         if value not in layouts:
-            raise ValueError(f"no servo body {value!r}; known: {', '.join(layouts)}")
+            raise ValueError(f"must be a servo with a body layout: {', '.join(layouts)}")
         return value
 
     @model_validator(mode="after")

@@ -107,6 +107,9 @@ _PAIR_I, _PAIR_J = (np.array(side) for side in zip(*(
 ), strict=True))
 
 _ROD_BLOCK = 4096
+# floating-point freedoms the search kernels take: fused multiply-adds and reciprocals
+# (no NaN or infinity assumptions: the kernels test for NaN)
+_FAST = {"contract", "arcp"}
 _BLOCK = 1 << 14  # poses a core checks at a time
 
 
@@ -361,6 +364,11 @@ def _rod_model(geometry: PlatformGeometry) -> np.ndarray:
     return model
 
 
+#: rig.kinematics.solve_legs compiled again with the search kernels' freedoms
+_solve_legs = numba.njit(cache=True, error_model="numpy", nogil=True, fastmath=_FAST)(
+    kinematics.solve_legs.py_func)
+
+
 @numba.njit(cache=True, error_model="numpy", nogil=True)
 def _segment_gap(p1, d1, p2, d2):
     """:func:`segment_distances` of segments p + [0, 1] d, for one pair; compiled."""
@@ -481,7 +489,7 @@ _REF_SIZE = 39
 _MOVE_SLACK = 1e-9  # m added to every move bound: covers the rounding of the bound itself
 
 
-@numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
+@numba.njit(cache=True, error_model="numpy", nogil=True, fastmath=_FAST, inline="always")
 def _rod_ends(x, y, z, rotation, sines, cosines, model, horn, home_height, ends):
     """Horn tips M_i and platform points P_i (base frame) into ``ends`` (2, 6, 3)."""
     tips, points = ends[0], ends[1]
@@ -585,7 +593,7 @@ def _bodies_clear(x, y, z, rotation, ends, bodies, faults, work):
     return clear
 
 
-@numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
+@numba.njit(cache=True, error_model="numpy", nogil=True, fastmath=_FAST, inline="always")
 def _rods_clear(x, y, z, rotation, sines, cosines, model, horn, home_height,
                 platform_radius, clearance, reference, faults, ends, rods, have_ends):
     """ROD_CLEARANCE bits of one pose whose legs are all feasible, against the last pose
@@ -647,7 +655,7 @@ def _rods_clear(x, y, z, rotation, sines, cosines, model, horn, home_height,
     return feasible
 
 
-@numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
+@numba.njit(cache=True, error_model="numpy", nogil=True, fastmath=_FAST, inline="always")
 def _wrist_faults(tilt_trig, psi, pivot_height, legs, scalars, model, platform_radius,
                   clearance, bodies, reference, faults, rotation, trig, ends, rods, work):
     """Fault bits (6,) of the wrist angles turned about the pivot (as
@@ -662,7 +670,7 @@ def _wrist_faults(tilt_trig, psi, pivot_height, legs, scalars, model, platform_r
     y = -pivot_height * rotation[1, 2]
     z = -pivot_height * rotation[2, 2] + pivot_height
     sines, cosines = trig[0], trig[1]
-    if not kinematics.solve_legs(x, y, z, rotation, legs, scalars, sines, cosines, faults):
+    if not _solve_legs(x, y, z, rotation, legs, scalars, sines, cosines, faults):
         return False
     with_bodies = bodies.shape[0] > 0
     if with_bodies:
@@ -678,7 +686,7 @@ def _wrist_faults(tilt_trig, psi, pivot_height, legs, scalars, model, platform_r
     return clear
 
 
-@numba.njit(cache=True, error_model="numpy", nogil=True)
+@numba.njit(cache=True, error_model="numpy", nogil=True, fastmath=_FAST)
 def _search_rows(starts, directions, pivot_height, legs, scalars, model, platform_radius,
                  clearance, bodies, scan_step, search_limit, steps, halvings, extent,
                  binding):
