@@ -25,6 +25,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Replay and emulate: modes.md
+  - Workspace map: workspace.md
   - Scenario reference: scenario-reference.md
   - Recording formats: recording-formats.md
   - Recordings: recordings.md

@@ -10,7 +10,9 @@ tilt) for ball-link limits (``geometry.ball_joint_limit``) of 15, 20, 25 and 30 
 default) and for none (90 deg), each with the constraint and legs (paper numbering) that
 bind; the largest ball-link misalignment and the smallest rod distance the default map
 uses; and the displacement of the tool COM and of the fingertip against the ~100 mm of
-severe tremor.
+severe tremor. Last, the map with the solid parts checked for contact (rig.rig_bodies:
+servo bodies of each catalogue servo with a body layout, the plates, the horns), and for
+the MG996R with the lower plates' radius varied, each with what binds.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 
 from rig import kinematics
 from rig.geometry import PlatformGeometry
+from rig.rig_bodies import body_model
 from rig.workspace import (
     WorkspaceLimit,
     WorkspaceMap,
@@ -135,6 +138,24 @@ def main() -> None:
     print(f"default map uses ball-link misalignments up to {horn:.2f} deg (horn end) and "
           f"{platform:.2f} deg (platform end) of the 30 deg; rod axes stay >= {rods:.1f} mm "
           "apart (clearance 8 mm)")
+
+    print()
+    print("with the solid parts checked (rig.rig_bodies; deg, binding legs paper-numbered)")
+    cases = {f"{servo} bodies": body_model(servo)
+             for servo in ("MG996R", "DS3218", "XM430-W350", "XL430-W250")}
+    cases.update({f"MG996R, lower plates {radius_mm:g} mm": body_model(
+        "MG996R", base_plate_radius=1e-3 * radius_mm) for radius_mm in (50.0, 60.0, 70.0)})
+    for name, bodies in cases.items():
+        start = time.process_time()
+        result = map_workspace(geometry, dataclasses.replace(base, bodies=bodies))
+        seconds = time.process_time() - start
+        print(f"  {name} ({seconds:.1f} s CPU): SU/PR at centre "
+              f"+/-{math.degrees(result.supr_capacity_center):.2f} "
+              f"({result.supr_center[1].binding}); abad "
+              f"{_limit_text(result.tilt_limits['abad'][1])}; exfl "
+              f"{_limit_text(result.tilt_limits['exfl'][0])} / "
+              f"{_limit_text(result.tilt_limits['exfl'][1])}; "
+              f"{result.tilt_feasible.sum():,} tilt-feasible points")
 
 
 if __name__ == "__main__":
