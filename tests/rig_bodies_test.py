@@ -168,3 +168,24 @@ def test_bodies_only_take_away_from_the_map() -> None:
     assert summary["limits"]["servo_bodies"]["servo"] == "MG996R"
     lost = checked.faults_max[plain.tilt_feasible & ~checked.tilt_feasible]
     assert np.all(np.bitwise_or.reduce(lost, axis=1) & (SERVO_BODY | PLATE | HORN_CLASH))
+
+
+def test_compiled_search_equals_the_vectorized_search_with_bodies() -> None:
+    """The compiled search (scan and bisection per row) against the numpy search over
+    :func:`wrist_constraint_faults`, with the collision checks on (the stored reference
+    of tests/kinematics_reference_test.py has none)."""
+    from rig import workspace
+
+    settings = WorkspaceSettings(resolution=math.radians(5.0), pivot_height=0.03,
+                                 bodies=body_model("XM430-W350"))
+    tilt = workspace.spiral_points(settings)
+    starts = np.concatenate([tilt, np.zeros((len(tilt), 1))], axis=1)
+    directions = np.tile([0.0, 0.0, 1.0], (len(tilt), 1))
+    expected = workspace._outward_extent(
+        lambda angles: workspace.wrist_constraint_faults(GEOMETRY, angles, settings),
+        starts, workspace.wrist_constraint_faults(GEOMETRY, starts, settings), directions,
+        settings)
+    compiled = workspace._compiled_extent(GEOMETRY, starts, directions, settings)
+    np.testing.assert_array_equal(compiled[0], expected[0])
+    np.testing.assert_array_equal(compiled[1], expected[1])
+    assert np.bitwise_or.reduce(expected[1].ravel()) & (SERVO_BODY | PLATE)
