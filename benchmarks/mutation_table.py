@@ -6,6 +6,7 @@
     python benchmarks/mutation_table.py --survivors metrics        # list what survived
     python benchmarks/mutation_table.py --compare move-data        # before / after
     nice -n 19 python benchmarks/mutation_table.py --baseline move-data  # the tests of a commit
+    nice -n 19 python benchmarks/mutation_table.py fusion --sample 120 --seed 22  # a sample
 
 Each module's mutants run against that module's own fast test files only (MODULES below,
 those of them that exist), one mutmut project per module in ``.mutation/<module>/``
@@ -16,6 +17,9 @@ mutants it has no verdict for; ``--fresh`` starts over. The work tree itself is 
 touched. ``--baseline REV`` runs the same mutants against the test files of git revision
 REV (tests/ from ``git archive``, with today's tests/conftest.py for its hypothesis
 profile), in ``.mutation/<module>@REV``: the table before new tests were written.
+``--sample N --seed S`` tries only N of a module's mutants, drawn with the seed from the
+sorted list of all of them (the same N and S always draw the same mutants); the others
+stay "not run yet" in the table, and the killed share is that of the sample.
 
 mutmut does not mutate decorated functions, so the numba kernels of rig.dynamics are out
 of its reach: the probes in tests/mutation_probes.py cover them. Mutants that survive and
@@ -28,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import random
 import re
 import shutil
 import subprocess
@@ -52,6 +57,13 @@ MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
     "metrics": ("rig/metrics.py", ("tests/metrics_test.py",)),
     "suppression": ("rig/suppression.py", ("tests/suppression_test.py",)),
     "imu_model": ("rig/imu_model.py", ("tests/imu_model_test.py",)),
+    "actuators": ("rig/actuators.py", ("tests/actuators_test.py", "tests/pid_reference_test.py")),
+    "control": ("rig/control.py", ("tests/control_test.py", "tests/pid_reference_test.py")),
+    "fusion": ("rig/fusion.py", ("tests/fusion_test.py", "tests/fusion_roundtrip_test.py")),
+    "imu": ("rig/imu.py", ("tests/imu_test.py",)),
+    "emulate": ("rig/emulate.py", ("tests/emulate_offline_test.py",)),
+    "workspace": ("rig/workspace.py", ("tests/workspace_test.py",
+                                       "tests/workspace_reference_test.py")),
     **{name: (f"rig_plugins/{name}.py", _DEVICE_TESTS)
        for name in ("viscous_damper", "tuned_absorber", "gyroscope", "active_wflc")},
 }
@@ -95,7 +107,23 @@ def _project(module: str, fresh: bool, baseline: str | None) -> Path:
     return folder
 
 
-def _run(module: str, fresh: bool, children: int, baseline: str | None) -> None:
+def _sample(module: str, folder: Path, size: int, seed: int, baseline: str | None,
+            environment: dict[str, str]) -> list[str]:
+    """``size`` of the module's mutant names drawn with ``seed``, those without a verdict.
+
+    mutmut names its mutants when it generates them; a run asking for a name that matches
+    none generates them all (and collects which tests reach which function) and stops."""
+    if not verdicts(module, baseline):
+        subprocess.call([shutil.which("mutmut") or "mutmut", "run", "no-such-mutant"],
+                        cwd=folder, env=environment, stdout=subprocess.DEVNULL,
+                        stderr=subprocess.DEVNULL)
+    found = verdicts(module, baseline)
+    drawn = random.Random(seed).sample(sorted(found), min(size, len(found)))
+    return sorted(name for name in drawn if found[name] == "not run")
+
+
+def _run(module: str, fresh: bool, children: int, baseline: str | None,
+         sample: int | None = None, seed: int = 0) -> None:
     folder = _project(module, fresh, baseline)
     if not tomllib.loads((folder / "pyproject.toml").read_text())["tool"]["mutmut"][
             "pytest_add_cli_args_test_selection"]:
@@ -103,6 +131,11 @@ def _run(module: str, fresh: bool, children: int, baseline: str | None) -> None:
         return
     environment = {**os.environ, "TREMOR_RIG_HYPOTHESIS_PROFILE": "mutation"}
     command = [shutil.which("mutmut") or "mutmut", "run", "--max-children", str(children)]
+    if sample is not None:
+        names = _sample(module, folder, sample, seed, baseline, environment)
+        if not names:
+            return
+        command += names
     log = folder / "mutmut.log"
     with log.open("w") as out:
         code = subprocess.call(command, cwd=folder, env=environment, stdout=out,
@@ -214,6 +247,9 @@ def main() -> None:
     parser.add_argument("--baseline", metavar="REV", help="use the test files of git REV")
     parser.add_argument("--compare", metavar="REV",
                         help="print the killed share with REV's tests beside today's")
+    parser.add_argument("--sample", type=int, metavar="N",
+                        help="try only N mutants per module, drawn with --seed")
+    parser.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
     parser.add_argument("--min-killed", type=float, metavar="PCT",
                         help="exit 1 if a module's killed share is below PCT (CI)")
     options = parser.parse_args()
@@ -232,7 +268,8 @@ def main() -> None:
     if not options.table:
         for module in modules:
             print(f"running {module} ...", file=sys.stderr, flush=True)
-            _run(module, options.fresh, options.children, options.baseline)
+            _run(module, options.fresh, options.children, options.baseline, options.sample,
+                 options.seed)
     print(table(modules, options.baseline))
     if options.min_killed is not None:
         low = [module for module in modules

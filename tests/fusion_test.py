@@ -9,7 +9,7 @@ from scipy import signal as sps
 
 from rig.bundled import DATA_DIR
 from rig.fusion import FusionReport, KalmanSettings, fuse, fuse_with_report, kalman_tilt
-from rig.imu import AxisMapping, load_recording
+from rig.imu import AxisMapping, default_axis_mapping, load_recording
 from rig.imu_model import SensorErrors, simulate_imu
 from rig.signals import AXES, TremorSettings, dominant_frequency_hz, synthetic_tremor
 
@@ -58,9 +58,12 @@ def test_round_trip_recovers_the_wrist_angles(frequency_hz, gravity):
     assert pearson >= 0.99 and rms_deg < 0.1
 
 
-def test_round_trip_estimates_the_lever_arm():
-    _, _, report = round_trip(5.0, GRAVITY["abad-vertical"])
-    np.testing.assert_allclose(report.lever_arm_m, OFFSET_M, atol=0.005)
+@pytest.mark.parametrize("gravity", list(GRAVITY), ids=list(GRAVITY))
+def test_round_trip_estimates_the_lever_arm(gravity):
+    """Good to 0.11 mm with the typical sensor errors (measured); 0.2 mm allowed, against a
+    73 mm offset (a 5 mm tolerance would pass a lever arm off by 7 %)."""
+    _, _, report = round_trip(5.0, GRAVITY[gravity])
+    np.testing.assert_allclose(report.lever_arm_m, OFFSET_M, atol=2e-4)
 
 
 def test_paper_values_follow_the_linear_acceleration_at_tremor_frequencies():
@@ -172,16 +175,51 @@ def test_left_hand_rest_tremor_is_at_3_to_7_hz(fused_bundled):
         assert 3.0 <= dominant_frequency_hz(motion.axis(name), motion.rate_hz) <= 7.0
 
 
-@pytest.mark.parametrize("name", [LEFT.name, RIGHT.name, WATCH.name])
-def test_every_bundled_recording_fuses(fused_bundled, name):
+def _raw_tremor_reference(recording, vertical: str, name: str) -> np.ndarray:
+    """The tremor-band angle about wrist axis ``name`` straight from the raw data, with
+    scipy: the gyro rate about the axis integrated when there is a gyroscope; otherwise
+    the rotation about the axis that turns the mean "up" into each sample's specific
+    force, after scipy's align_vectors levels the mean onto the vertical wrist axis."""
+    from scipy.spatial.transform import Rotation
+
+    mapping = default_axis_mapping(recording.format)
+    axis = mapping.axis_vector(name)
+    if recording.gyro is not None:
+        angle = np.cumsum(recording.gyro @ axis) * recording.dt
+    else:
+        up = recording.acc.mean(axis=0)
+        vertical_axis = mapping.axis_vector(vertical) * np.sign(mapping.axis_vector(vertical) @ up)
+        level, _ = Rotation.align_vectors([vertical_axis], [up])
+        force = level.apply(np.array(recording.acc))
+        angle = np.arctan2(force @ np.cross(vertical_axis, axis), force @ vertical_axis)
+    return angle
+
+
+@pytest.mark.parametrize(("name", "least_gain"), [(LEFT.name, 0.90), (RIGHT.name, 0.97),
+                                                  (WATCH.name, 0.96)])
+def test_every_bundled_recording_follows_its_raw_data_in_the_tremor_band(fused_bundled, name,
+                                                                         least_gain):
+    """Band-passed 3-12 Hz, each fused angle against the raw-data reference above
+    (measured: r 0.9995-0.9998 and gain 0.93-0.995 for the accelerometer-only pdkit hands,
+    r 0.984-0.987 and gain 0.978-0.984 for the watch, whose 35 deg posture the gyro
+    reference does not level). A sign, an axis or a scale wrong fails here."""
     motion, report = fused_bundled[name]
     assert isinstance(report, FusionReport)
     expected = AXES if name == WATCH.name else ("exfl", "supr")
     assert motion.available_axes == expected
-    angles = motion.as_array()[:, [AXES.index(a) for a in expected]]
-    assert np.all(np.isfinite(angles))
-    np.testing.assert_allclose(angles.mean(axis=0), 0.0, atol=1e-9)  # about the mean posture
-    assert np.degrees(angles.std(axis=0)).max() < 10.0  # a resting hand, not a drift
+    recording = load_recording(*{LEFT.name: (LEFT, "pdkit"), RIGHT.name: (RIGHT, "pdkit"),
+                                 WATCH.name: (WATCH, "paradigma")}[name])
+    band = sps.butter(4, (3.0, 12.0), btype="bandpass", fs=recording.rate_hz, output="sos")
+    least_r = 0.98 if recording.gyro is not None else 0.999
+    for axis in expected:
+        estimate = sps.sosfiltfilt(band, motion.axis(axis))
+        reference = sps.sosfiltfilt(band, _raw_tremor_reference(recording, report.vertical_axis,
+                                                                axis))
+        assert np.corrcoef(estimate, reference)[0, 1] >= least_r, axis
+        gain = np.dot(estimate, reference) / np.dot(reference, reference)
+        assert least_gain <= gain <= 1.01, (axis, gain)
+    assert np.degrees(motion.as_array()[:, [AXES.index(a) for a in expected]].std(axis=0)
+                      ).max() < 10.0  # a resting hand, not a drift
 
 
 def test_watch_tremor_band_peak(fused_bundled):
