@@ -147,10 +147,7 @@ def test_default_limits_and_what_binds(spiral_map: WorkspaceMap) -> None:
     low, high = spiral_map.supr_center
     assert low.binding == "2:SERVO_RANGE 4:SERVO_RANGE 6:SERVO_RANGE"
     assert high.binding == "1:SERVO_RANGE 3:SERVO_RANGE 5:SERVO_RANGE"
-    assert summary["supr_capacity_center_deg"] == pytest.approx(89.03, abs=0.05)
-    abad, exfl = summary["tilt_limits_deg"]["abad"], summary["tilt_limits_deg"]["exfl"]
-    assert abad == pytest.approx([-21.73, 21.73], abs=0.05)
-    assert exfl == pytest.approx([-20.96, 28.42], abs=0.05)
+    # the limits' values against a rig written out by hand: tests/workspace_reference_test.py
     bindings = [limit.binding for pair in spiral_map.tilt_limits.values() for limit in pair]
     assert bindings == ["2:NO_REAL_SOLUTION", "5:NO_REAL_SOLUTION",
                         "3:NO_REAL_SOLUTION 4:NO_REAL_SOLUTION",
@@ -223,19 +220,6 @@ def test_pivot_stays_put(height: float) -> None:
     pivot = np.array([0.0, 0.0, height])
     assert np.allclose(poses[:, :3] + R @ pivot, pivot, atol=1e-15)
     assert np.array_equal(poses[:, 3:], angles)
-
-
-def test_tool_displacement_is_the_rotated_offset(spiral_map: WorkspaceMap) -> None:
-    feasible = spiral_map.tilt_feasible
-    com = spiral_map.tool_com_displacement[feasible]
-    # with the pivot at the platform centre a point at height d on the tool axis moves by
-    # d |R z - z| = 2 d sin(alpha / 2), alpha = arccos(R_zz) = arccos(cos phi cos theta)
-    chord = 2.0 * GEOMETRY.tool_com_offset * np.sin(np.arccos(
-        np.cos(spiral_map.tilt[feasible, 0]) * np.cos(spiral_map.tilt[feasible, 1])) / 2.0)
-    assert np.allclose(np.linalg.norm(com, axis=1), chord, rtol=1e-9, atol=1e-12)
-    ratio = spiral_map.fingertip_displacement[feasible] / np.where(com == 0, 1, com)
-    assert np.allclose(ratio[np.abs(com) > 1e-9], 0.15 / 0.10)
-    assert np.all(np.isnan(spiral_map.tool_com_displacement[~feasible]))
 
 
 # rod clearance -----------------------------------------------------------------------

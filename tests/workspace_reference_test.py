@@ -1,0 +1,145 @@
+"""The workspace map's limits and displacements against a rig written out here.
+
+Each leg is a horn of length a turning in the plane (d_i, z) about its shaft B_i and a rod
+of length L to the platform's ball joint P. The horn tip runs on a circle, so a leg
+reaches P iff the rod length lies between P's nearest and farthest distances from that
+circle, and then the servo angle solves A cos t + C sin t = K with A = (P - B) . d,
+C = (P - B) . z, K = (|P - B|^2 + a^2 - L^2) / 2a (each leg keeps the branch that is
+level at home).
+The platform turns with scipy's rotations (extrinsic x, y, z: R = Rz Ry Rx, paper eq. 1)
+about the pivot at its centre. Nothing here calls rig.kinematics; the map's limits, found
+by rig.workspace's search, must agree with the bisection on this model to the search's
+tolerance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from scipy.spatial.transform import Rotation
+
+from rig.geometry import PlatformGeometry
+from rig.workspace import WorkspaceMap, WorkspaceSettings, map_workspace
+
+GEOMETRY = PlatformGeometry()
+COARSE = WorkspaceSettings(
+    resolution=math.radians(1.0), tolerance=math.radians(0.02), scan_step=math.radians(1.0)
+)
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def _legs(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(reach margin (6,), servo angle (6,)) at wrist angles (abad, exfl, supr).
+
+    Margin > 0: the rod can reach; the servo angle is NaN where it cannot."""
+    g = GEOMETRY
+    rotation = Rotation.from_euler("xyz", angles)
+    joints = rotation.apply(g.platform_anchors) + np.array([0.0, 0.0, g.home_height])
+    margins, servo = np.empty(6), np.full(6, np.nan)
+    for i in range(6):
+        offset = joints[i] - g.base_anchors[i]
+        across = float(offset @ np.cross(g.horn_directions[i], UP))  # out of the horn plane
+        radial = math.hypot(offset @ g.horn_directions[i], offset @ UP)
+        nearest = math.hypot(across, radial - g.horn_length)
+        farthest = math.hypot(across, radial + g.horn_length)
+        margins[i] = min(g.rod_length - nearest, farthest - g.rod_length)
+        a_term, c_term = offset @ g.horn_directions[i], offset @ UP
+        k_term = (offset @ offset + g.horn_length**2 - g.rod_length**2) / (2 * g.horn_length)
+        ratio = k_term / math.hypot(a_term, c_term)
+        if abs(ratio) <= 1.0:
+            turn = math.atan2(c_term, a_term) + _BRANCH[i] * math.acos(ratio)
+            servo[i] = math.remainder(turn, 2 * math.pi)
+    return margins, servo
+
+
+def _home_branches() -> np.ndarray:
+    """Per leg, the sign of the arccos that puts the horn level at home (+1 or -1)."""
+    global _BRANCH
+    signs = []
+    for sign in (1.0, -1.0):
+        _BRANCH = np.full(6, sign)
+        signs.append(np.abs(_legs(np.zeros(3))[1]))
+    _BRANCH = np.where(signs[0] <= signs[1], 1.0, -1.0)
+    return _BRANCH
+
+
+_BRANCH = np.ones(6)
+_home_branches()
+
+
+def _feasibility(angles: np.ndarray) -> float:
+    """> 0 inside: the least of every leg's reach margin (m) and servo headroom (rad, to
+    +/-90 deg), scaled to a common size."""
+    margins, servo = _legs(angles)
+    if np.any(margins <= 0.0):
+        return float(margins.min()) - 1.0  # well below zero: no spurious root at the jump
+    headroom = math.pi / 2.0 - np.abs(servo)
+    return float(min(margins.min(), 0.01 * headroom.min()))
+
+
+def reference_limit(axis: int, sign: float) -> tuple[float, str]:
+    """The first angle along one wrist axis where a leg fails, rad, and what fails."""
+    direction = np.zeros(3)
+    direction[axis] = sign
+
+    def inside(angle: float) -> float:
+        return _feasibility(angle * direction)
+
+    step = math.radians(0.25)
+    angle = 0.0
+    while inside(angle + step) > 0.0:
+        angle += step
+    edge = brentq(inside, angle, angle + step, xtol=1e-10)
+    margins, _ = _legs((edge + 1e-6) * direction)
+    return sign * edge, ("NO_REAL_SOLUTION" if np.any(margins <= 0.0) else "SERVO_RANGE")
+
+
+@pytest.fixture(scope="module")
+def default_map() -> WorkspaceMap:
+    return map_workspace(GEOMETRY, COARSE)
+
+
+def test_the_handwritten_legs_reach_home_level():
+    margins, servo = _legs(np.zeros(3))
+    assert np.all(margins > 0.0)
+    np.testing.assert_allclose(servo, 0.0, atol=1e-9)  # home is horns horizontal
+
+
+@pytest.mark.parametrize(("name", "axis"), [("abad", 0), ("exfl", 1)])
+def test_tilt_limits_are_where_a_leg_stops_reaching(default_map: WorkspaceMap, name, axis):
+    """abad +/-21.7 deg and exfl -21.0 deg (the rods' reach), exfl +28.4 deg (two servos
+    at 90 deg), from the bisection above; the map's search is good to its 0.02 deg
+    tolerance and may only undershoot."""
+    for limit, sign in zip(default_map.tilt_limits[name], (-1.0, 1.0), strict=True):
+        expected, binding = reference_limit(axis, sign)
+        assert abs(limit.value) <= abs(expected) + 1e-9, (name, sign)
+        assert abs(limit.value - expected) <= COARSE.tolerance + 1e-9, (name, sign)
+        assert binding in limit.binding, (name, sign, limit.binding)
+
+
+def test_supination_limits_at_the_centre_are_the_servo_range(default_map: WorkspaceMap):
+    """+/-89.0 deg; the summary's SU/PR capacity at the centre is that half-range."""
+    expected = []
+    for limit, sign in zip(default_map.supr_center, (-1.0, 1.0), strict=True):
+        value, binding = reference_limit(2, sign)
+        assert abs(limit.value - value) <= COARSE.tolerance + 1e-9, sign
+        assert binding == "SERVO_RANGE" and binding in limit.binding
+        expected.append(value)
+    assert default_map.summary()["supr_capacity_center_deg"] == pytest.approx(
+        math.degrees(expected[1] - expected[0]) / 2.0, abs=math.degrees(COARSE.tolerance))
+
+
+def test_tool_and_fingertip_move_as_the_rotated_offsets(default_map: WorkspaceMap):
+    """Every component, not a norm: a point h up the tool axis moves by (R - I)(0, 0, h)
+    with R from scipy (a transposed R or a swapped axis fails here)."""
+    feasible = default_map.tilt_feasible
+    tilt = default_map.tilt[feasible]
+    rotation = Rotation.from_euler("xyz", np.column_stack([tilt, np.zeros(len(tilt))]))
+    for height, moved in ((GEOMETRY.tool_com_offset, default_map.tool_com_displacement),
+                          (COARSE.hand_length, default_map.fingertip_displacement)):
+        expected = rotation.apply(height * UP) - height * UP
+        np.testing.assert_allclose(moved[feasible], expected, atol=1e-12)
+    assert np.all(np.isnan(default_map.tool_com_displacement[~feasible]))
