@@ -7,6 +7,7 @@
     python benchmarks/mutation_table.py --compare move-data        # before / after
     nice -n 19 python benchmarks/mutation_table.py --baseline move-data  # the tests of a commit
     nice -n 19 python benchmarks/mutation_table.py fusion --sample 120 --seed 22  # a sample
+    nice -n 19 python benchmarks/mutation_table.py fusion --again  # survivors, new tests
 
 Each module's mutants run against that module's own fast test files only (MODULES below,
 those of them that exist), one mutmut project per module in ``.mutation/<module>/``
@@ -48,15 +49,18 @@ EQUIVALENTS = ROOT / "tests" / "mutation_equivalents.md"
 _DEVICE_TESTS = ("tests/reference_devices_test.py",)
 MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
     # module: (source file in the mutmut copy, its fast test files)
-    "kinematics": ("rig/kinematics.py", ("tests/kinematics_test.py",)),
+    "kinematics": ("rig/kinematics.py", ("tests/kinematics_test.py",
+                                         "tests/kinematics_cases_test.py")),
     "geometry": ("rig/geometry.py", ("tests/geometry_test.py",)),
     "inertia": ("rig/inertia.py", ("tests/inertia_test.py", "tests/dynamics_test.py")),
     "dynamics": ("rig/dynamics.py", ("tests/dynamics_test.py",)),
-    "signals": ("rig/signals.py", ("tests/signals_test.py",)),
-    "transforms": ("rig/transforms.py", ("tests/transforms_test.py", "tests/severity_test.py")),
+    "signals": ("rig/signals.py", ("tests/signals_test.py", "tests/signals_cases_test.py")),
+    "transforms": ("rig/transforms.py", ("tests/transforms_test.py", "tests/severity_test.py",
+                                         "tests/transforms_cases_test.py")),
     "metrics": ("rig/metrics.py", ("tests/metrics_test.py",)),
     "suppression": ("rig/suppression.py", ("tests/suppression_test.py",)),
-    "imu_model": ("rig/imu_model.py", ("tests/imu_model_test.py",)),
+    "imu_model": ("rig/imu_model.py", ("tests/imu_model_test.py",
+                                       "tests/imu_model_cases_test.py")),
     "actuators": ("rig/actuators.py", ("tests/actuators_test.py", "tests/pid_reference_test.py")),
     "control": ("rig/control.py", ("tests/control_test.py", "tests/pid_reference_test.py")),
     "fusion": ("rig/fusion.py", ("tests/fusion_test.py", "tests/fusion_roundtrip_test.py")),
@@ -123,7 +127,7 @@ def _sample(module: str, folder: Path, size: int, seed: int, baseline: str | Non
 
 
 def _run(module: str, fresh: bool, children: int, baseline: str | None,
-         sample: int | None = None, seed: int = 0) -> None:
+         sample: int | None = None, seed: int = 0, again: bool = False) -> None:
     folder = _project(module, fresh, baseline)
     if not tomllib.loads((folder / "pyproject.toml").read_text())["tool"]["mutmut"][
             "pytest_add_cli_args_test_selection"]:
@@ -131,7 +135,12 @@ def _run(module: str, fresh: bool, children: int, baseline: str | None,
         return
     environment = {**os.environ, "TREMOR_RIG_HYPOTHESIS_PROFILE": "mutation"}
     command = [shutil.which("mutmut") or "mutmut", "run", "--max-children", str(children)]
-    if sample is not None:
+    if again:  # the survivors once more, against the test files as they are now
+        names = survivors(module, baseline)
+        if not names:
+            return
+        command += names
+    elif sample is not None:
         names = _sample(module, folder, sample, seed, baseline, environment)
         if not names:
             return
@@ -250,6 +259,8 @@ def main() -> None:
     parser.add_argument("--sample", type=int, metavar="N",
                         help="try only N mutants per module, drawn with --seed")
     parser.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
+    parser.add_argument("--again", action="store_true",
+                        help="run the surviving mutants again (after new tests)")
     parser.add_argument("--min-killed", type=float, metavar="PCT",
                         help="exit 1 if a module's killed share is below PCT (CI)")
     options = parser.parse_args()
@@ -269,7 +280,7 @@ def main() -> None:
         for module in modules:
             print(f"running {module} ...", file=sys.stderr, flush=True)
             _run(module, options.fresh, options.children, options.baseline, options.sample,
-                 options.seed)
+                 options.seed, options.again)
     print(table(modules, options.baseline))
     if options.min_killed is not None:
         low = [module for module in modules
