@@ -8,7 +8,6 @@ import pytest
 from rig.bundled import DATA_DIR
 from rig.errors import RecordingError, ScenarioError
 from rig.imu import (
-    FORMATS,
     STANDARD_GRAVITY,
     AxisMapping,
     ImuRecording,
@@ -207,18 +206,31 @@ def test_recording_validates_itself():
 
 
 def test_axis_mapping_from_dict_and_matrix():
+    """What the matrix means (hand = M @ sensor): each wrist axis, written in the sensor
+    frame as the mapping names it, is that wrist axis of the hand frame; a sensor turned
+    so, spun about exfl, reads the spin on its -y axis."""
+    from scipy.spatial.transform import Rotation
+
     mapping = AxisMapping.from_dict({"abad": "+z", "exfl": "-y", "supr": "+x"})
     np.testing.assert_array_equal(mapping.axis_vector("exfl"), [0.0, -1.0, 0.0])
     matrix = mapping.matrix()
-    np.testing.assert_allclose(matrix @ matrix.T, np.eye(3))
-    assert np.linalg.det(matrix) == pytest.approx(1.0)
+    for index, name in enumerate(("abad", "exfl", "supr")):
+        np.testing.assert_array_equal(matrix @ mapping.axis_vector(name), np.eye(3)[index])
+    spin = Rotation.from_rotvec([0.0, 0.3, 0.0])  # about the hand's exfl axis
+    in_sensor = Rotation.from_matrix(matrix.T) * spin * Rotation.from_matrix(matrix)
+    np.testing.assert_allclose(in_sensor.as_rotvec(), [0.0, -0.3, 0.0], atol=1e-12)
     assert mapping.as_dict() == {"abad": "+z", "exfl": "-y", "supr": "+x"}
 
 
-@pytest.mark.parametrize("format", FORMATS)
-def test_default_mappings_are_rigid_mounts(format):
-    matrix = default_axis_mapping(format).matrix()
-    assert np.linalg.det(matrix) == pytest.approx(1.0)
+@pytest.mark.parametrize(("path", "format"), BUNDLED, ids=[p.name for p, _ in BUNDLED])
+def test_default_mappings_put_the_recordings_gravity_along_abad(path, format):
+    """The format's default mounting against its data: the paper's posture (forearm
+    horizontal, palm to the side) has gravity along abad; the bundled recordings' mean
+    specific force, turned into the hand frame, lies within 40 deg of that axis."""
+    recording = load_recording(path, format)
+    up = recording.acc.mean(axis=0)
+    hand_up = default_axis_mapping(format).matrix() @ (up / np.linalg.norm(up))
+    assert np.degrees(np.arccos(abs(hand_up[0]))) < 40.0, hand_up
 
 
 @pytest.mark.parametrize(
