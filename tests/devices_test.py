@@ -263,16 +263,7 @@ def test_the_rigid_gyroscope_torque_is_minus_omega_cross_h_and_does_no_work() ->
         assert torque[0] == 0.0  # spin along x never loads AB/AD
 
 
-def test_the_gimbal_passes_only_its_spring_and_damper_about_its_axis() -> None:
-    device = make_device(plugin_manager(), "gyroscope", {"gimbal": True}, "test")
-    state = ToolState(twist=np.array([0.0, 0.0, 0.0, 0.0, 2.0, 0.0]))  # EX/FL rate
-    for _ in range(200):
-        torque = device.wrench(state, 1e-3)[3:]
-    angle, rate = device.gimbal_angle, device.gimbal_rate
-    assert angle != 0.0
-    expected = device.gimbal_stiffness * angle + device.gimbal_damping * rate
-    assert torque[2] == pytest.approx(expected, rel=1e-9)  # the gimbal axis is z
-    assert torque[1] < 0  # the precessing wheel opposes the EX/FL rate: it dissipates
+# the gimbal against solve_ivp of its equation: tests/gyroscope_gimbal_test.py
 
 
 def test_the_gyroscope_suppresses_more_than_its_mass_alone(run_devices: RunDevices) -> None:
