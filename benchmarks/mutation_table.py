@@ -146,10 +146,20 @@ def _run(module: str, fresh: bool, children: int, baseline: str | None,
         if not names:
             return
         command += names
+    meta = folder / "mutants" / (MODULES[module][0] + ".meta")
+    earlier = json.loads(meta.read_text())["exit_code_by_key"] if again else {}
     log = folder / "mutmut.log"
     with log.open("w") as out:
         code = subprocess.call(command, cwd=folder, env=environment, stdout=out,
                                stderr=subprocess.STDOUT)
+    if again:
+        # a changed test selection makes mutmut forget every verdict; the ones not re-run
+        # came from test files that are all still there, so they stand
+        data = json.loads(meta.read_text())
+        for name, exit_code in earlier.items():
+            if name not in names and data["exit_code_by_key"].get(name) is None:
+                data["exit_code_by_key"][name] = exit_code
+        meta.write_text(json.dumps(data))
     if code != 0:
         tail = log.read_text().splitlines()[-15:]
         print(f"{module}: mutmut exited {code}; last lines of {log}:", *tail, sep="\n  ",
