@@ -97,3 +97,22 @@ def test_the_default_seed_is_zero():
 def test_a_bad_value_names_its_entry(spec, match):
     with pytest.raises(ScenarioError, match=match):
         apply_transforms(_sine_motion(), [spec])
+
+
+def test_downsampling_filters_with_the_8th_order_butterworth_it_names():
+    """A 48 Hz line resampled from 1000 to 100 Hz: zero-phase 8th-order Butterworth at
+    40 Hz, so the gain is 1 / (1 + (tan(pi f / fs) / tan(pi fc / fs))^16) (bilinear
+    Butterworth magnitude, squared by the forward-backward pass): 0.049; a 9th order
+    gives 0.035."""
+    from rig.transforms import resample
+
+    t = np.arange(4000) / 1000.0
+    line = np.sin(2 * np.pi * 48.0 * t)
+    motion = WristMotion(t=t, abad=line, exfl=line, supr=line)
+    low = resample(motion, 100.0)
+    inner = slice(50, -50)
+    tt = low.t[inner]
+    design = np.column_stack([np.sin(2 * np.pi * 48.0 * tt), np.cos(2 * np.pi * 48.0 * tt)])
+    amplitude = np.hypot(*np.linalg.lstsq(design, low.abad[inner], rcond=None)[0])
+    ratio = np.tan(np.pi * 48.0 / 1000.0) / np.tan(np.pi * 40.0 / 1000.0)
+    assert amplitude == pytest.approx(1.0 / (1.0 + ratio**16), rel=0.05)
