@@ -143,3 +143,53 @@ def test_tool_and_fingertip_move_as_the_rotated_offsets(default_map: WorkspaceMa
         expected = rotation.apply(height * UP) - height * UP
         np.testing.assert_allclose(moved[feasible], expected, atol=1e-12)
     assert np.all(np.isnan(default_map.tool_com_displacement[~feasible]))
+
+
+def _brute_distance(p1, q1, p2, q2) -> float:
+    s = np.linspace(0.0, 1.0, 20001)[:, None]
+    samples = p1 + s * (q1 - p1)
+    direction = q2 - p2
+    length = direction @ direction
+    t = np.clip((samples - p2) @ direction / length, 0.0, 1.0) if length > 0 else 0.0 * s[:, 0]
+    return float(np.min(np.linalg.norm(samples - (p2 + np.asarray(t)[:, None] * direction),
+                                       axis=1)))
+
+
+@pytest.mark.parametrize("case", ["parallel apart", "parallel overlapping", "collinear gap",
+                                  "a point", "point and segment"])
+def test_segment_distance_of_parallel_and_degenerate_segments(case):
+    from rig.workspace import segment_distances
+
+    p1, q1, p2, q2 = {
+        "parallel apart": ([0, 0, 0], [1, 0, 0], [1.5, 0.3, 0.4], [2.5, 0.3, 0.4]),
+        "parallel overlapping": ([0, 0, 0], [1, 0, 0], [0.4, 0.2, 0], [1.4, 0.2, 0]),
+        "collinear gap": ([0, 0, 0], [1, 0, 0], [-2, 0, 0], [-0.5, 0, 0]),
+        "a point": ([0.3, 0.2, 0.1], [0.3, 0.2, 0.1], [0, 0, 0], [1, 0, 0]),
+        "point and segment": ([0, 0, 0], [1, 1, 0], [2, 0.5, 0.5], [2, 0.5, 0.5]),
+    }[case]
+    ends = [np.array(v, dtype=float) for v in (p1, q1, p2, q2)]
+    expected = (_brute_distance(*ends) if case != "a point"
+                else _brute_distance(ends[2], ends[3], ends[0], ends[1]))
+    assert segment_distances(*ends) == pytest.approx(expected, abs=1e-7)
+
+
+def test_rod_distances_of_many_poses_equal_those_one_at_a_time():
+    """More poses than one cache block (4096): every block is computed."""
+    from rig import kinematics
+    from rig.workspace import poses_about_pivot, rod_distances
+
+    rng = np.random.default_rng(2)
+    poses = poses_about_pivot(rng.uniform(-0.15, 0.15, (4100, 3)))
+    angles = kinematics.inverse(GEOMETRY, poses).angles
+    many = rod_distances(GEOMETRY, poses, angles)
+    for row in (0, 4095, 4096, 4099):
+        single = rod_distances(GEOMETRY, poses[row:row + 1], angles[row:row + 1])
+        np.testing.assert_allclose(many[row], single[0], rtol=1e-12)
+
+
+def test_write_workspace_returns_the_files_it_wrote(default_map: WorkspaceMap, tmp_path):
+    from rig.workspace import WORKSPACE_FILES, write_workspace
+
+    written = write_workspace(default_map, tmp_path / "out")
+    assert written == [tmp_path / "out" / name for name in WORKSPACE_FILES]
+    assert all(path.is_file() for path in written)
