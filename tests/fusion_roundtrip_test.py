@@ -122,3 +122,18 @@ def test_tilted_posture_and_turned_sensor_recover_every_wrist_angle(vertical, ti
     # the lever arm, in the sensor frame, is the hand offset turned into the sensor
     to_sensor = np.column_stack([MAPPINGS[mapping].axis_vector(name) for name in AXES])
     np.testing.assert_allclose(report.lever_arm_m, to_sensor @ OFFSET_HAND_M, atol=1e-5)
+
+
+def test_the_filter_removes_a_constant_gyro_bias_from_the_first_sample():
+    """An exact tilt and a gyro 0.1 rad/s off: the bias state starts at the mean rate and
+    eq. 22's -dt takes it off the integrated rate. Measured: 0.0012 deg at most with the
+    tuned filter, 0.16 deg with the paper's values; with +dt in F (the bias added instead)
+    0.08 and 0.53 deg, which the smoother and a long record otherwise hide."""
+    from rig.fusion import KalmanSettings, kalman_tilt
+
+    t = np.arange(1000) / 100.0
+    angle = 0.1 * np.sin(2 * np.pi * t)
+    rate = 0.1 * 2 * np.pi * np.cos(2 * np.pi * t) + 0.1
+    for settings, limit_deg in ((KalmanSettings.tuned(), 0.005), (KalmanSettings(), 0.25)):
+        error = np.degrees(np.abs(kalman_tilt(angle, rate, 0.01, settings) - angle))
+        assert error.max() < limit_deg, (settings, error.max())
