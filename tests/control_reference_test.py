@@ -132,3 +132,24 @@ def test_digital_pid_meets_its_margins_on_the_sampled_loop():
     assert (gains.kp + gains.kd / (tf + period)) * count <= 0.1 * MOTOR.supply_voltage + 1e-9
     assert tuning.count_kick_v == pytest.approx((gains.kp + gamma) * count)
     assert 1.0 <= tuning.placed_bandwidth_hz <= 250.0
+
+
+def test_a_slightly_unstable_or_marginal_loop_has_no_bandwidth():
+    """Closed-loop poles at 0.25 +/- 0.19j (1/(s (s - 0.5)) under Kp 0.1) and at +/-j
+    (1/s^2 under Kp 1): no bandwidth, NaN."""
+    growing = ct.tf([1.0], [1.0, -0.5, 0.0])
+    assert math.isnan(control.closed_loop_bandwidth_hz(growing, PidGains(0.1, 0.0, 0.0)))
+    marginal = ct.tf([1.0], [1.0, 0.0, 0.0])
+    assert math.isnan(control.closed_loop_bandwidth_hz(marginal, PidGains(1.0, 0.0, 0.0)))
+
+
+def test_ziegler_nichols_on_a_slow_plant():
+    """1 / (s (s + 1)) with a 3 s delay: the phase crosses -180 deg at 0.40 rad/s (below
+    1 rad/s), the gain margin is 0.43; Tu = 2 pi / 0.3975 = 15.8 s."""
+    slow = control.linearized_servo_plant(1.0, 1.0, 1.0, 3.0)
+    margins = ct.stability_margins(slow)
+    gain_margin, crossover = margins[0], margins[3]
+    tuned = control.ziegler_nichols(slow)
+    assert tuned.ultimate_period_s == pytest.approx(2 * math.pi / crossover, rel=1e-9)
+    assert tuned.ultimate_gain == pytest.approx(gain_margin, rel=1e-9)
+    assert crossover < 1.0
