@@ -1,0 +1,137 @@
+"""Drive cases the mutation sample found untested: feed-forward, ramp following, the
+share of steps at a limit, telemetry and the messages. Each servo is closed on M = J I."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from rig.actuators import DCMotor, DCMotorDrive, DigitalDCMotorDrive, DriveTelemetry, IdealDrive
+from rig.digital_control import DigitalSettings
+
+INERTIA = 9.5e-4
+
+
+def _run(drive, setpoint_of, load=0.0, feedforward_of=None, steps=600):
+    """Close the drive on six uncoupled servos with a constant external load torque."""
+    dt = drive.dt
+    drive.set_mass_matrix(INERTIA * np.eye(6))
+    angles, rates = np.zeros(6), np.zeros(6)
+    errors = []
+    for k in range(steps):
+        setpoint, setpoint_rate = setpoint_of(k * dt)
+        ff = None if feedforward_of is None else feedforward_of(k * dt)
+        torque = drive.torques(angles, rates, setpoint, setpoint_rate, ff)
+        new_rates = rates + dt * (torque + load) / INERTIA
+        angles = angles + dt * 0.5 * (rates + new_rates)
+        rates = new_rates
+        errors.append(setpoint + dt * setpoint_rate - angles)
+    return np.array(errors)
+
+
+def _still(_):
+    return np.zeros(6), np.zeros(6)
+
+
+def test_feedforward_of_the_load_torque_cuts_the_sag_tenfold():
+    """A 0.05 N m load and the drive told the torque it needs: the servo sags a tenth as
+    far as without (measured 0.94 mrad against 9.9 mrad after 0.6 s). Not to zero: the
+    step's exact solve predicts the servo accelerating under the feed-forward torque (the
+    load acts outside the step), and its rate term takes back about 7 % of the
+    feed-forward voltage at 1 ms (reported to issue 13)."""
+    load = -0.05
+    fed = _run(DCMotorDrive(1e-3, feedforward=True), _still, load,
+               lambda _: np.full(6, -load))
+    unfed = _run(DCMotorDrive(1e-3, feedforward=False), _still, load,
+                 lambda _: np.full(6, -load))
+    assert np.abs(fed).max() < 0.15 * np.abs(unfed).max()
+    assert np.abs(unfed).max() > 5e-3
+
+
+def test_feedforward_drives_the_back_emf_of_a_ramp():
+    """A 1 rad/s ramp: V_ff = c s' / k_m supplies the back-EMF, so the lag is the PID's
+    alone at most; with -c s' it doubles the voltage the PID must make up."""
+    def ramp(t):
+        return np.full(6, t), np.ones(6)
+
+    fed = _run(DCMotorDrive(1e-3, feedforward=True), ramp, 0.0, lambda _: np.zeros(6))
+    plain = _run(DCMotorDrive(1e-3, feedforward=False), ramp)
+    assert np.abs(fed[-100:]).max() < 0.05 * np.abs(plain[-100:]).max()
+
+
+def test_ideal_drive_follows_a_ramp_within_its_stiffness():
+    def ramp(t):
+        return np.full(6, 0.5 * t), np.full(6, 0.5)
+
+    errors = _run(IdealDrive(1e-3, feedforward=False), ramp)
+    assert np.abs(errors[-100:]).max() < 1e-6
+    drive = IdealDrive(1e-3)
+    drive.set_mass_matrix(INERTIA * np.eye(6))
+    torque = drive.torques(np.zeros(6), np.zeros(6), np.full(6, 0.01), np.zeros(6))
+    telemetry = drive.telemetry
+    assert telemetry.torque == pytest.approx(torque)
+    end_rates = telemetry.power / torque
+    assert np.all(end_rates > 0.0) and np.all(telemetry.voltage == 0.0)
+
+
+def test_limited_steps_count_every_step_at_the_supply():
+    for drive in (DCMotorDrive(1e-3, DCMotor(supply_voltage=6.0)),
+                  DigitalDCMotorDrive(1e-3, DCMotor(supply_voltage=6.0),
+                                      settings=DigitalSettings(delay_samples=0))):
+        drive.set_mass_matrix(INERTIA * np.eye(6))
+        for _ in range(200):
+            drive.torques(np.zeros(6), np.zeros(6), np.full(6, 1.0), np.zeros(6))
+        assert drive.steps == 200
+        assert drive.limited_steps.tolist() == [200] * 6, type(drive).__name__
+        assert drive.saturation_share == 1.0
+        assert drive.describe()["saturation_share"] == 1.0
+
+
+def test_digital_drive_describes_what_it_ran():
+    settings = DigitalSettings(control_hz=500.0, delay_samples=2, dead_band=math.radians(0.1))
+    drive = DigitalDCMotorDrive(1e-3, DCMotor(supply_voltage=6.0), settings=settings)
+    drive.set_mass_matrix(INERTIA * np.eye(6))
+    for _ in range(100):
+        drive.torques(np.zeros(6), np.zeros(6), np.full(6, 1.0), np.zeros(6))
+    described = drive.describe()
+    assert described["dead_band_deg"] == pytest.approx(0.1)
+    assert (described["control_hz"], described["delay_samples"]) == (500.0, 2)
+    assert described["clamped_command_share"] == 1.0  # 50 commands, all at the supply
+    assert "model" not in described
+    drive.model = "MG996R"
+    assert drive.describe()["model"] == "MG996R"
+
+
+def test_fresh_telemetry_is_zero_and_fields_land_in_their_slots():
+    assert np.array_equal(DriveTelemetry().row, np.zeros(24))
+    telemetry = DriveTelemetry(voltage=np.arange(6.0), power=np.ones(6))
+    assert np.array_equal(telemetry.row[6:12], np.arange(6.0))
+    assert np.array_equal(telemetry.row[18:], np.ones(6))
+    assert np.array_equal(telemetry.row[:6], np.zeros(6))
+
+
+def test_bad_ideal_bandwidth_is_named():
+    with pytest.raises(ValueError, match=r"ideal drive: bandwidth_hz must be > 0, got 0\.0"):
+        IdealDrive(1e-3, bandwidth_hz=0.0)
+
+
+def test_motor_response_with_a_heavily_damped_rotor():
+    """The R-L-J step response with rotor damping 1e-5 N m s/rad (a million times Table
+    2's), against solve_ivp of the same equations written here."""
+    motor = DCMotor(rotor_damping=1e-5)
+    n, kt = motor.gear_ratio, motor.torque_constant
+    inertia = INERTIA + motor.reflected_inertia
+
+    def rhs(_, y):
+        current, speed = y
+        return [(6.0 - motor.resistance * current - kt * n * speed) / motor.inductance,
+                (n * kt * current - n * n * motor.rotor_damping * speed) / inertia]
+
+    times = np.arange(0.0, 0.2, 1e-3)
+    reference = solve_ivp(rhs, (0.0, times[-1]), [0.0, 0.0], method="Radau", t_eval=times,
+                          rtol=1e-9, atol=1e-12, max_step=1e-4)
+    speed, _ = motor.response(times, np.full(times.size, 6.0), INERTIA)
+    np.testing.assert_allclose(speed, reference.y[1], atol=0.005 * reference.y[1].max())
