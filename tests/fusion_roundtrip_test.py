@@ -137,3 +137,23 @@ def test_the_filter_removes_a_constant_gyro_bias_from_the_first_sample():
     for settings, limit_deg in ((KalmanSettings.tuned(), 0.005), (KalmanSettings(), 0.25)):
         error = np.degrees(np.abs(kalman_tilt(angle, rate, 0.01, settings) - angle))
         assert error.max() < limit_deg, (settings, error.max())
+
+
+def test_fuse_returns_the_motion_and_raw_tilt_follows_a_slow_motion():
+    """`fuse` is `fuse_with_report`'s motion; `tilt_angles` (the accelerometer's tilt,
+    nothing removed) follows a slow 0.3 Hz motion, whose lever-arm acceleration is about
+    0.1 % of g, within 1 % of its amplitude on the two tilt axes."""
+    from rig.fusion import fuse, tilt_angles
+
+    slow = {"abad": [(0.0, 1.0, 0.0)], "exfl": [(0.05, 0.3, 0.4)], "supr": [(0.04, 0.3, 1.7)]}
+    mapping = MAPPINGS["zxy"]
+    recording = sensor_recording(mapping, np.array([-1.0, 0.0, 0.0]), slow)
+    motion = fuse(recording, mapping)
+    np.testing.assert_array_equal(motion.as_array(),
+                                  fuse_with_report(recording, mapping)[0].as_array())
+    truth = wrist_angles(recording.t, slow)
+    tilts = tilt_angles(recording, mapping)
+    assert set(tilts) == {"exfl", "supr"}
+    for name in ("exfl", "supr"):
+        expected = truth[:, AXES.index(name)] - truth[:, AXES.index(name)].mean()
+        assert np.abs(tilts[name] - expected).max() < 0.01 * np.abs(expected).max(), name
