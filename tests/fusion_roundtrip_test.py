@@ -157,3 +157,20 @@ def test_fuse_returns_the_motion_and_raw_tilt_follows_a_slow_motion():
     for name in ("exfl", "supr"):
         expected = truth[:, AXES.index(name)] - truth[:, AXES.index(name)].mean()
         assert np.abs(tilts[name] - expected).max() < 0.01 * np.abs(expected).max(), name
+
+
+def test_the_bias_prior_lets_a_wrong_first_guess_go_and_no_gyro_starts_still():
+    """A wrist that ends 0.2 rad from where it started: the mean rate (the bias's first
+    guess) is 0.02 rad/s off the bias, and the prior's spread (0.05 rad/s) must let the
+    filter correct it (measured 0.028 deg at most; a prior of 0.011 rad/s leaves
+    0.18 deg). Without a gyroscope the filter starts at rest: a constant tilt comes out
+    exactly."""
+    from rig.fusion import KalmanSettings, kalman_tilt
+
+    t = np.arange(1000) / 100.0
+    angle = 0.1 * np.sin(2 * np.pi * t) + 0.2 * t / t[-1]
+    rate = 0.1 * 2 * np.pi * np.cos(2 * np.pi * t) + 0.2 / t[-1] + 0.1
+    error = np.degrees(np.abs(kalman_tilt(angle, rate, 0.01, KalmanSettings.tuned()) - angle))
+    assert error.max() < 0.06
+    still = kalman_tilt(np.full(500, 0.1), None, 0.01, KalmanSettings.accelerometer_only())
+    np.testing.assert_allclose(still, 0.1, atol=1e-9)
