@@ -135,3 +135,13 @@ def test_motor_response_with_a_heavily_damped_rotor():
                           rtol=1e-9, atol=1e-12, max_step=1e-4)
     speed, _ = motor.response(times, np.full(times.size, 6.0), INERTIA)
     np.testing.assert_allclose(speed, reference.y[1], atol=0.005 * reference.y[1].max())
+
+
+def test_an_ideal_drive_is_never_limited_and_a_bad_step_is_named():
+    drive = IdealDrive(1e-3)
+    drive.set_mass_matrix(INERTIA * np.eye(6))
+    for _ in range(10):
+        drive.torques(np.zeros(6), np.zeros(6), np.full(6, 1.0), np.zeros(6))
+    assert drive.describe()["saturation_share"] == 0.0
+    with pytest.raises(ValueError, match=r"drive: time step must be > 0, got -0\.001"):
+        DCMotorDrive(-1e-3)
