@@ -57,3 +57,18 @@ def test_the_gimbal_follows_its_equation_and_the_hand_feels_the_precessing_wheel
     # opposes the EX/FL rate on the input axis g x s (it dissipates)
     assert torques[-1][2] == pytest.approx(STIFFNESS * beta + DAMPING * rate, rel=0.02)
     assert torques[-1] @ RATE < 0.0
+
+
+def test_the_gimbal_spins_up_at_the_rate_a_thin_disc_allows():
+    """The first half millisecond, in 10 us steps: the gimbal rate rises with the time
+    constant J_t / c = 0.37 ms of a thin disc's transverse inertia (J / 2); with J it
+    would reach 0.49 of its plateau instead of 0.74."""
+    device = make_device(plugin_manager(), "gyroscope", {"gimbal": True}, "test")
+    state = ToolState(twist=np.concatenate([np.zeros(3), RATE]))
+    dt, steps = 1e-5, 50
+    for _ in range(steps):
+        device.wrench(state, dt)
+    _, rate = _reference(steps * dt).sol(steps * dt)
+    assert device.gimbal_rate == pytest.approx(rate, rel=0.03)
+    plateau = 2.0 * MOMENTUM / DAMPING  # -g . (omega x H) / c at beta = 0
+    assert 0.65 < rate / plateau < 0.8
