@@ -193,3 +193,24 @@ def test_write_workspace_returns_the_files_it_wrote(default_map: WorkspaceMap, t
     written = write_workspace(default_map, tmp_path / "out")
     assert written == [tmp_path / "out" / name for name in WORKSPACE_FILES]
     assert all(path.is_file() for path in written)
+
+
+def test_displacement_summary_is_the_largest_and_the_span_of_the_rotated_offsets(
+        default_map: WorkspaceMap):
+    feasible = default_map.tilt_feasible
+    tilt = default_map.tilt[feasible]
+    rotation = Rotation.from_euler("xyz", np.column_stack([tilt, np.zeros(len(tilt))]))
+    moved = 1e3 * (rotation.apply(GEOMETRY.tool_com_offset * UP) - GEOMETRY.tool_com_offset * UP)
+    summary = default_map.summary()["tool_com_displacement_mm"]
+    assert summary["max_mm"] == pytest.approx(np.linalg.norm(moved, axis=1).max(), abs=1e-4)
+    for index, key in enumerate(("span_x_mm", "span_y_mm", "span_z_mm")):
+        assert summary[key] == pytest.approx(np.ptp(moved[:, index]), abs=1e-4), key
+
+
+def test_a_map_without_a_feasible_tilt_reports_no_displacement_and_zero_clearance_is_valid():
+    touching = PlatformGeometry(platform_gap_angle=math.radians(119.0))  # rods meet
+    empty = map_workspace(touching, WorkspaceSettings(resolution=math.radians(5.0)))
+    assert not empty.tilt_feasible.any()
+    zero = {"max_mm": 0.0, "span_x_mm": 0.0, "span_y_mm": 0.0, "span_z_mm": 0.0}
+    assert empty.summary()["tool_com_displacement_mm"] == zero
+    assert WorkspaceSettings(rod_clearance=0.0, hand_length=0.0).rod_clearance == 0.0
