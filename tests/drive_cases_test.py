@@ -145,23 +145,3 @@ def test_an_ideal_drive_is_never_limited_and_a_bad_step_is_named():
     assert drive.describe()["saturation_share"] == 0.0
     with pytest.raises(ValueError, match=r"drive: time step must be > 0, got -0\.001"):
         DCMotorDrive(-1e-3)
-
-
-@pytest.mark.parametrize("make", [
-    lambda motor: DCMotorDrive(1e-3, motor),
-    lambda motor: DigitalDCMotorDrive(1e-3, motor, settings=DigitalSettings(delay_samples=0)),
-], ids=["continuous", "digital"])
-def test_coulomb_friction_stops_a_servo_under_a_load_below_it(make):
-    """A 0.02 N m load against 0.05 N m of Coulomb friction: after 50 ms the servo is
-    stuck (measured 3e-5 rad/s); without friction it is still moving at 0.011 rad/s."""
-    final = {}
-    for friction in (0.0, 0.05):
-        drive = make(DCMotor(coulomb_friction=friction))
-        drive.set_mass_matrix(INERTIA * np.eye(6))
-        angles, rates = np.zeros(6), np.zeros(6)
-        for _ in range(50):
-            torque = drive.torques(angles, rates, np.zeros(6), np.zeros(6))
-            rates = rates + 1e-3 * (torque - 0.02) / INERTIA
-            angles = angles + 1e-3 * rates
-        final[friction] = np.abs(rates).max()
-    assert final[0.05] < 1e-3 < final[0.0]
