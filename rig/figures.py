@@ -117,9 +117,10 @@ def _signals(
     first: Mapping[str, np.ndarray | None],
     second: Mapping[str, np.ndarray | None],
     names: tuple[str, str],
+    uniform: bool = True,
 ) -> tuple[np.ndarray, float, tuple[str, ...]]:
     t = np.asarray(t, dtype=float)
-    rate_hz = metrics.sample_rate(t)
+    rate_hz = metrics.sample_rate(t) if uniform else math.nan
     present = metrics.available_axes(first, second, names)
     for axis in present:
         for name, mapping in zip(names, (first, second), strict=True):
@@ -249,7 +250,8 @@ def plot_time_overlay(
     Parameters
     ----------
     t : (N,) array
-        Sample times, s.
+        Sample times, s, increasing (a long run's are the extremes of each bucket of
+        samples, rig.run_stream.ENVELOPE_BUCKETS, so need not be uniform).
     reference, simulated : mapping axis -> (N,) array or None
         Angles in rad, as for `rig.metrics.compare_axes`: the motion asked for and the
         motion measured on the simulated platform.
@@ -269,7 +271,8 @@ def plot_time_overlay(
     """
     settings = settings or MetricSettings()
     style = _series(run)
-    t, _, present = _signals(t, reference, simulated, ("reference", "simulated"))
+    t, _, present = _signals(t, reference, simulated, ("reference", "simulated"),
+                             uniform=False)
     with _figure(path, _stacked_size(10.0, present), layout=None) as figure:
         rows = _stacked_panels(figure, present)
         for axis, label, (ax,) in rows:
@@ -298,25 +301,33 @@ def plot_spectra(
     settings: MetricSettings | None = None,
     title: str | None = None,
     run: str = "unsuppressed",
+    spectra: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None,
 ) -> Path:
     """Welch spectra of reference and measured motion in dB, per axis (paper Fig. 13).
 
     Spectra are of the samples after the settle time, as in `rig.metrics`, drawn down to
     40 dB below their peak and up to the highest frequency that carries power in that
     range (at most 20 Hz); the tremor band is shaded. Parameters as for
-    `plot_time_overlay`.
+    `plot_time_overlay`; ``spectra`` (optional): axis -> (frequencies Hz, reference PSD,
+    measured PSD, rad^2/Hz) computed already (a long run's, rig.streaming_metrics), drawn
+    instead of spectra of the samples given.
     """
     settings = settings or MetricSettings()
     style = _series(run)
-    t, rate_hz, present = _signals(t, reference, simulated, ("reference", "simulated"))
+    t, rate_hz, present = _signals(t, reference, simulated, ("reference", "simulated"),
+                                   uniform=spectra is None)
     with _figure(path, _stacked_size(10.0, present), layout=None) as figure:
         rows = _stacked_panels(figure, present)
         highest = 0.0
         for axis, label, (ax,) in rows:
-            highest = max(highest, _draw_spectra(ax, [
-                (*_spectrum_deg2(reference[axis], rate_hz, settings), _REFERENCE),
-                (*_spectrum_deg2(simulated[axis], rate_hz, settings), style),
-            ], settings))
+            if spectra is not None:
+                frequencies, psd_reference, psd_simulated = spectra[axis]
+                pair = [(frequencies, psd_reference * math.degrees(1.0) ** 2, _REFERENCE),
+                        (frequencies, psd_simulated * math.degrees(1.0) ** 2, style)]
+            else:
+                pair = [(*_spectrum_deg2(reference[axis], rate_hz, settings), _REFERENCE),
+                        (*_spectrum_deg2(simulated[axis], rate_hz, settings), style)]
+            highest = max(highest, _draw_spectra(ax, pair, settings))
             ax.set_ylabel(f"{label} (dB re 1 deg²/Hz)")
             ax.grid(True, which="major", linewidth=0.3)
         if rows:
@@ -337,13 +348,16 @@ def plot_scatter(
     settings: MetricSettings | None = None,
     title: str | None = None,
     run: str = "unsuppressed",
+    pearson: Mapping[str, float] | None = None,
 ) -> Path:
     """Measured against reference angle, coloured by time (viridis), per axis (paper Fig. 14).
 
     Every sample is drawn (thinned evenly above 6 000), the settle time included, as the
     paper shows it; r in each title (paper eq. 25) is over the samples after the settle
-    time, as in `rig.metrics`. The dashed line is y = x. Only the available axes get a
-    panel; the missing ones are named at the foot. Parameters as for `plot_time_overlay`.
+    time, as in `rig.metrics`, or ``pearson[axis]`` when given (a long run's samples come
+    thinned already, rig.run_stream). The dashed line is y = x. Only the available axes
+    get a panel; the missing ones are named at the foot. Parameters as for
+    `plot_time_overlay`.
     """
     settings = settings or MetricSettings()
     name = _series(run)["label"]
@@ -367,8 +381,9 @@ def plot_scatter(
             ax.plot([low, high], [low, high], color="black", linestyle="--", linewidth=0.8,
                     label="y = x")
             try:
-                r = metrics.pearson_r(metrics.settled(x, rate_hz, settings.settle_s),
-                                      metrics.settled(y, rate_hz, settings.settle_s))
+                r = pearson[axis] if pearson is not None else metrics.pearson_r(
+                    metrics.settled(x, rate_hz, settings.settle_s),
+                    metrics.settled(y, rate_hz, settings.settle_s))
                 ax.set_title(f"{label}   r = {r:.4f}")
             except MetricsError:
                 ax.set_title(f"{label}   r undefined")
@@ -514,6 +529,8 @@ def plot_suppression(
     settings: MetricSettings | None = None,
     title: str | None = None,
     reductions_db: Mapping[str, float | None] | None = None,
+    suppressed_t: np.ndarray | None = None,
+    spectra: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None,
 ) -> Path:
     """Unsuppressed against suppressed motion per axis: time overlay and spectra.
 
@@ -535,6 +552,11 @@ def plot_suppression(
     reductions_db : mapping axis -> float or None, optional
         The reductions to print, as metrics.json has them; computed with
         `rig.suppression.suppression_metrics` when not given.
+    suppressed_t, spectra : optional
+        A long run's figure data (rig.run_stream.FigureData): the suppressed run's own
+        sample times (each run's envelope has its own), and axis -> (frequencies Hz,
+        unsuppressed PSD, suppressed PSD, rad^2/Hz) drawn instead of spectra of the
+        samples given; then ``reductions_db`` must be given.
 
     Returns
     -------
@@ -542,19 +564,30 @@ def plot_suppression(
         ``path``.
     """
     settings = settings or MetricSettings()
-    t, rate_hz, present = _signals(t, unsuppressed, suppressed, ("unsuppressed", "suppressed"))
+    if suppressed_t is None:
+        t, rate_hz, present = _signals(t, unsuppressed, suppressed,
+                                       ("unsuppressed", "suppressed"), uniform=spectra is None)
+        suppressed_t = t
+    else:
+        present = metrics.available_axes(unsuppressed, suppressed,
+                                         ("unsuppressed", "suppressed"))
+        rate_hz = math.nan
     with _figure(path, _stacked_size(13.0, present), layout=None) as figure:
         rows = _stacked_panels(figure, present, 2, width_ratios=[1.6, 1.0])
         highest = 0.0
         for axis, label, (time_ax, spectrum_ax) in rows:
             time_ax.plot(t, np.degrees(unsuppressed[axis]), **_UNSUPPRESSED)
-            time_ax.plot(t, np.degrees(suppressed[axis]), **_SUPPRESSED)
+            time_ax.plot(suppressed_t, np.degrees(suppressed[axis]), **_SUPPRESSED)
             time_ax.set_ylabel(f"{label} (deg)")
             time_ax.grid(True, linewidth=0.3)
-            highest = max(highest, _draw_spectra(spectrum_ax, [
-                (*_spectrum_deg2(unsuppressed[axis], rate_hz, settings), _UNSUPPRESSED),
-                (*_spectrum_deg2(suppressed[axis], rate_hz, settings), _SUPPRESSED),
-            ], settings))
+            if spectra is not None:
+                frequencies, before, after = spectra[axis]
+                pair = [(frequencies, before * math.degrees(1.0) ** 2, _UNSUPPRESSED),
+                        (frequencies, after * math.degrees(1.0) ** 2, _SUPPRESSED)]
+            else:
+                pair = [(*_spectrum_deg2(unsuppressed[axis], rate_hz, settings), _UNSUPPRESSED),
+                        (*_spectrum_deg2(suppressed[axis], rate_hz, settings), _SUPPRESSED)]
+            highest = max(highest, _draw_spectra(spectrum_ax, pair, settings))
             spectrum_ax.grid(True, which="major", linewidth=0.3)
             if reductions_db is not None:
                 reduction = reductions_db.get(axis)
@@ -568,7 +601,7 @@ def plot_suppression(
         if rows:
             _legend([panels[0] for _, _, panels in rows])
             rows[-1][2][0].set_xlabel("time (s)")
-            rows[-1][2][0].set_xlim(t[0], t[-1])
+            rows[-1][2][0].set_xlim(min(t[0], suppressed_t[0]), max(t[-1], suppressed_t[-1]))
             rows[-1][2][1].set_xlabel("frequency (Hz)")
             rows[-1][2][1].set_xlim(0.0, highest)
         if title:

@@ -84,11 +84,27 @@ def tremor_rig_run_step(context: RunContext, run: str, index: int, time_s: float
 
 
 @hookspec
-def tremor_rig_run_result(context: RunContext, result: RunResult) -> None:
-    """Called when one run has finished, with everything it measured.
+def tremor_rig_run_chunk(context: RunContext, run: str, chunk: RunResult, first_index: int,
+                         run_samples: int) -> None:
+    """Called with every output-rate sample of a run, a chunk at a time, in order, as the
+    run makes them (the trajectory writer and the Rerun recorder write them then).
 
     :param context: As in :func:`tremor_rig_run_start`.
-    :param result: The run's :class:`rig.run.RunResult`: output-rate arrays and metrics.
+    :param run: The run's name.
+    :param chunk: The chunk's samples as a :class:`rig.run.RunResult` (its ``metrics`` empty).
+    :param first_index: Index of the chunk's first sample in the run.
+    :param run_samples: Output samples the run has in all.
+    """
+
+
+@hookspec
+def tremor_rig_run_result(context: RunContext, result: RunResult) -> None:
+    """Called when one run has finished, with its metrics.
+
+    :param context: As in :func:`tremor_rig_run_start`.
+    :param result: The run's :class:`rig.run.RunResult`: metrics, and every
+        ``result.sample_stride``-th output sample (at most a few thousand; every sample
+        went through :func:`tremor_rig_run_chunk`).
     """
 
 

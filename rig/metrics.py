@@ -41,6 +41,7 @@ __all__ = [
     "compare_signals",
     "dominant_frequency",
     "lag",
+    "lag_from_correlation",
     "peak_error",
     "pearson_r",
     "power_spectrum",
@@ -316,6 +317,12 @@ def lag(x: np.ndarray, y: np.ndarray, rate_hz: float, max_lag_s: float = 0.25) -
     x = x - x.mean()
     core = x[window : x.size - window] * np.hanning(x.size - 2 * window)
     correlation = sps.correlate(y - y.mean(), core, mode="valid", method="fft")
+    return lag_from_correlation(correlation, window, rate_hz)
+
+
+def lag_from_correlation(correlation: np.ndarray, window: int, rate_hz: float) -> float | None:
+    """The lag of `lag` from its tapered cross-correlation at lags -window ... window
+    (samples), s: the tied peak nearest zero lag, refined by a parabola; None on an edge."""
     maxima = np.flatnonzero(
         (correlation[1:-1] >= correlation[:-2]) & (correlation[1:-1] >= correlation[2:])
     ) + 1

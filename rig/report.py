@@ -19,6 +19,7 @@ from rig.signals import AXES
 
 if TYPE_CHECKING:
     from rig.run import RunContext, RunResult
+    from rig.run_stream import FigureData
 
 __all__ = [
     "TRAJECTORY_FIRST_COLUMNS",
@@ -63,15 +64,20 @@ def trajectory_columns(result: RunResult) -> tuple[list[str], np.ndarray]:
 
 
 class TrajectoryWriter:
-    """Built-in plug-in: writes DIR/RUN/trajectory.csv when a run ends."""
+    """Built-in plug-in: writes DIR/RUN/trajectory.csv, appending each chunk of samples as
+    the run makes it (the bytes ``np.savetxt`` writes for the whole table)."""
 
     @hookimpl
-    def tremor_rig_run_result(self, context: RunContext, result: RunResult) -> None:
-        folder = context.out_dir / result.run
-        folder.mkdir(parents=True, exist_ok=True)
-        names, table = trajectory_columns(result)
-        np.savetxt(folder / "trajectory.csv", table, fmt="%.9g", delimiter=",",
-                   header=",".join(names), comments="")
+    def tremor_rig_run_chunk(self, context: RunContext, run: str, chunk: RunResult,
+                             first_index: int) -> None:
+        folder = context.out_dir / run
+        names, table = trajectory_columns(chunk)
+        if first_index == 0:
+            folder.mkdir(parents=True, exist_ok=True)
+        with (folder / "trajectory.csv").open("w" if first_index == 0 else "a") as handle:
+            if first_index == 0:
+                handle.write(",".join(names) + "\n")
+            np.savetxt(handle, table, fmt="%.9g", delimiter=",")
 
 
 class MetricsWriter:
@@ -126,11 +132,14 @@ def figure_plan(context: RunContext, results: dict[str, RunResult]) -> list[Repo
 
 
 def write_figures(context: RunContext, results: dict[str, RunResult],
-                  summary: dict[str, Any] | None = None) -> list[Path]:
+                  summary: dict[str, Any] | None = None,
+                  figure_data: dict[str, FigureData] | None = None) -> list[Path]:
     """The figures of :func:`figure_plan` into DIR/figures; returns their paths.
 
     ``summary`` is the content of metrics.json: the suppression figure prints its
-    reductions as they are there.
+    reductions as they are there. ``figure_data`` (from `rig.run.run_scenario`): what
+    each run's figures draw (rig.run_stream.FigureData); without it they draw the
+    results' arrays.
     """
     from rig import figures
     from rig.metrics import MetricSettings
@@ -152,16 +161,50 @@ def write_figures(context: RunContext, results: dict[str, RunResult],
             suppression = (summary or {}).get("suppression") or {}
             reductions = ({axis: (values or {}).get("tremor_band_power_reduction_db")
                            for axis, values in suppression.items()} if suppression else None)
+            if figure_data is None:
+                written.append(figures.plot_suppression(
+                    base.t, base.axis_dict("simulated"), suppressed.axis_dict("simulated"),
+                    path, settings=settings, title=f"{name}: suppression",
+                    reductions_db=reductions))
+                continue
+            before, after = figure_data["unsuppressed"], figure_data["suppressed"]
             written.append(figures.plot_suppression(
-                base.t, base.axis_dict("simulated"), suppressed.axis_dict("simulated"), path,
-                settings=settings, title=f"{name}: suppression", reductions_db=reductions))
+                before.envelope_t, _envelope_axes(before, "simulated", base.available),
+                _envelope_axes(after, "simulated", base.available), path, settings=settings,
+                title=f"{name}: suppression", reductions_db=reductions or {},
+                suppressed_t=after.envelope_t,
+                spectra={axis: (s.frequencies, s.simulated, after.spectra[axis].simulated)
+                         for axis, s in before.spectra.items()}))
             continue
         run, kind = stem.split("_")
         result = results[run]
-        written.append(plots[kind](result.t, result.axis_dict("reference"),
-                                   result.axis_dict("simulated"), path, settings=settings,
-                                   title=f"{name}: {run} against the reference", run=run))
+        title = f"{name}: {run} against the reference"
+        data = None if figure_data is None else figure_data[run]
+        if data is None or kind == "scatter":
+            extra = ({} if data is None else {"pearson": data.pearson})
+            written.append(plots[kind](result.t, result.axis_dict("reference"),
+                                       result.axis_dict("simulated"), path, settings=settings,
+                                       title=title, run=run, **extra))
+        elif kind == "time":
+            written.append(figures.plot_time_overlay(
+                data.envelope_t, _envelope_axes(data, "reference", result.available),
+                _envelope_axes(data, "simulated", result.available), path,
+                settings=settings, title=title, run=run))
+        else:
+            written.append(figures.plot_spectra(
+                result.t, result.axis_dict("reference"), result.axis_dict("simulated"), path,
+                settings=settings, title=title, run=run,
+                spectra={axis: (s.frequencies, s.reference, s.simulated)
+                         for axis, s in data.spectra.items()}))
     return written
+
+
+def _envelope_axes(data: FigureData, which: str, available: tuple[str, ...]
+                   ) -> dict[str, np.ndarray | None]:
+    """A run's figure samples of ``reference`` or ``simulated`` as {axis: array or None}."""
+    values = data.envelope_reference if which == "reference" else data.envelope_simulated
+    return {name: values[:, i] if name in available else None
+            for i, name in enumerate(AXES)}
 
 
 def _controller_text(results: dict[str, RunResult]) -> str:

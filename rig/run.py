@@ -35,11 +35,13 @@ from rig.physics import RigWorld, WorldSettings
 from rig.plugins import make_device, plugin_manager, step_watchdog
 from rig.recording_input import recording_motion
 from rig.replay import ReplayCommand, ReplaySettings, replay_command
-from rig.scenario import Scenario, dump_scenario
+from rig.run_stream import FigureData, RunRecorder, simulate_segmented
+from rig.scenario import MAX_STREAMED_STEPS, Scenario, dump_scenario, streams_memory
+from rig.segmented_command import SegmentedCommand, plan_command
 from rig.signals import AXES, MAX_SAMPLES, TremorSettings, WristMotion, synthetic_tremor
 from rig.simulation import SimulationRecord, simulate
 from rig.staging import StagedFolder
-from rig.suppression import compare_suppression, suppression_to_dict
+from rig.suppression import suppression_from_spectra, suppression_to_dict
 from rig.transforms import apply_transforms_with_report
 
 __all__ = [
@@ -283,7 +285,13 @@ class RunContext:
 
 @dataclass(frozen=True)
 class RunResult:
-    """One run at the output rate (SI units). ``reference`` holds NaN for unavailable axes."""
+    """One run at the output rate (SI units). ``reference`` holds NaN for unavailable axes.
+
+    From `run_scenario` the arrays hold every ``sample_stride``-th output sample, at most
+    rig.run_stream.FIGURE_SAMPLES of them (every sample went to trajectory.csv and the
+    ``tremor_rig_run_chunk`` hook as it was made); from `simulate_scenario_run` every one
+    (``sample_stride`` 1).
+    """
 
     run: str
     t: np.ndarray
@@ -300,6 +308,7 @@ class RunResult:
     loop_errors: np.ndarray
     device_wrenches: np.ndarray | None
     metrics: dict[str, Any]
+    sample_stride: int = 1
 
     def axis_dict(self, which: str) -> dict[str, np.ndarray | None]:
         """``reference`` or ``simulated`` as {axis: array or None (unavailable)}."""
@@ -435,8 +444,12 @@ def build_replay_settings(scenario: Scenario) -> ReplaySettings:
 
 
 def build_command(scenario: Scenario, geometry: PlatformGeometry, world_settings: WorldSettings,
-                  motion: WristMotion, source: str = "scenario") -> ReplayCommand:
-    """The servo command of a scenario's input motion (``replay`` settings, ``duration_s``)."""
+                  motion: WristMotion, source: str = "scenario", *, segmented: bool = False
+                  ) -> ReplayCommand | SegmentedCommand:
+    """The servo command of a scenario's input motion (``replay`` settings, ``duration_s``).
+
+    ``segmented``: a command made segment by segment when it reaches every pose
+    (rig.segmented_command.plan_command), for a run of up to `MAX_STREAMED_STEPS`."""
     shortest = scenario.replay.settle_s + 1.0
     length = motion.duration if scenario.duration_s is None else scenario.duration_s
     if length < shortest:
@@ -444,12 +457,16 @@ def build_command(scenario: Scenario, geometry: PlatformGeometry, world_settings
             f"{source}: duration_s must be at least replay.settle_s + 1 s ({shortest:g} s) "
             f"for the metrics, got {length:g}"
         )
-    if length * world_settings.physics_hz > MAX_SAMPLES:
+    limit = MAX_STREAMED_STEPS if segmented else MAX_SAMPLES
+    if length * world_settings.physics_hz > limit:
         raise ScenarioError(
             f"{source}: the run ({length:g} s at rig.physics_hz {world_settings.physics_hz:g})"
             f" would have {length * world_settings.physics_hz:.3g} physics steps, more than "
-            f"the limit of {MAX_SAMPLES:,}"
+            f"the limit of {limit:,}"
         )
+    if segmented:
+        return plan_command(geometry, motion, world_settings.physics_hz,
+                            build_replay_settings(scenario), scenario.duration_s)
     return replay_command(geometry, motion, world_settings.physics_hz,
                           build_replay_settings(scenario), scenario.duration_s)
 
@@ -536,7 +553,8 @@ def run_scenario(
     motion, input_report = build_input_with_report(scenario, folder, source)
     if progress is not None:
         progress(input_phase, 1.0)
-    command = build_command(scenario, geometry, world_settings, motion, source)
+    command = build_command(scenario, geometry, world_settings, motion, source,
+                            segmented=streams_memory(scenario))
     runs = (UNSUPPRESSED, SUPPRESSED) if devices else (UNSUPPRESSED,)
 
     with staged, _closing_observers(manager):
@@ -546,21 +564,20 @@ def run_scenario(
         (staging / "scenario.yaml").write_text(dump_scenario(scenario))
         manager.hook.tremor_rig_run_start(context=context)
         results: dict[str, RunResult] = {}
+        figure_data: dict[str, FigureData] = {}
         for run in runs:
             run_devices = devices if run == SUPPRESSED else []
             try:
-                if run == UNSUPPRESSED and baseline is not None:
-                    result = _checked_baseline(baseline, command, stride, source)
-                else:
-                    result = _simulate_run(context, manager, run, command, run_devices,
-                                           progress)
+                result, figure_data[run] = _recorded_run(
+                    context, manager, run, command, run_devices, progress,
+                    baseline if run == UNSUPPRESSED else None)
             except (PluginError, PhysicsError, KinematicsError) as error:
                 if run != SUPPRESSED:
                     raise
                 # a device failed: keep what the unsuppressed run made, say what failed
                 failure = error if isinstance(error, PluginError) else PluginError(
                     f"with the device(s) {', '.join(d.name for d in devices)} on: {error}")
-                _keep_unsuppressed(context, results, staged, failure)
+                _keep_unsuppressed(context, results, staged, failure, figure_data)
                 raise failure from error
             results[run] = result
             manager.hook.tremor_rig_run_result(context=context, result=result)
@@ -573,17 +590,18 @@ def run_scenario(
             "input": input_report,
         }
         if SUPPRESSED in results:
-            base, suppressed = results[UNSUPPRESSED], results[SUPPRESSED]
-            summary["suppression"] = suppression_to_dict(compare_suppression(
-                base.t, base.axis_dict("simulated"), suppressed.axis_dict("simulated"),
-                _metric_settings(scenario, command.t.size / world_settings.physics_hz),
-            ))
+            before, after = figure_data[UNSUPPRESSED].spectra, figure_data[SUPPRESSED].spectra
+            settings = _metric_settings(scenario, _steps(command) / world_settings.physics_hz)
+            summary["suppression"] = suppression_to_dict({
+                axis: suppression_from_spectra(spectra.frequencies, spectra.simulated,
+                                               after[axis].simulated, settings)
+                for axis, spectra in before.items()})
         if scenario.outputs.figures:
             from rig.report import write_figures
 
             if progress is not None:
                 progress("figures", 0.0)
-            write_figures(context, results, summary)
+            write_figures(context, results, summary, figure_data)
             if progress is not None:
                 progress("figures", 1.0)
         manager.hook.tremor_rig_run_end(context=context, metrics=summary)
@@ -591,6 +609,40 @@ def run_scenario(
 
         write_report(context, results, summary)
     return summary
+
+
+def _steps(command: ReplayCommand | SegmentedCommand) -> int:
+    return command.steps if isinstance(command, SegmentedCommand) else command.t.size
+
+
+def _recorded_run(
+    context: RunContext, manager: pluggy.PluginManager, run: str,
+    command: ReplayCommand | SegmentedCommand, devices: Sequence[Any],
+    progress: ProgressCallback | None, baseline: RunResult | None,
+) -> tuple[RunResult, FigureData]:
+    """One run of `run_scenario` through a rig.run_stream.RunRecorder: segment by
+    segment (a segmented command), or simulated whole and then recorded (devices,
+    emulate mode, a clipped or cropped command, a reused ``baseline``)."""
+    physics_hz = context.world_settings.physics_hz
+    steps = _steps(command)
+    recorder = RunRecorder(context, manager, run, -(-steps // context.output_stride),
+                           command.available)
+    settings = _metric_settings(context.scenario, steps / physics_hz)
+    if isinstance(command, SegmentedCommand) and baseline is None:
+        drive = simulate_segmented(context, manager, run, command, recorder, progress)
+        metrics = {"clipping": command.clipping.to_dict(),
+                   "unreachable": command.unreachable_to_dict(
+                       context.scenario.replay.on_unreachable),
+                   **recorder.peaks(), "drive": drive}
+    else:
+        assert not isinstance(command, SegmentedCommand)
+        whole = (_checked_baseline(baseline, command, context.output_stride, context.source)
+                 if baseline is not None else
+                 _simulate_run(context, manager, run, command, devices, progress))
+        recorder.add_result(whole)
+        metrics = {key: value for key, value in whole.metrics.items()
+                   if key not in ("axes", "settings")}
+    return recorder.finish(metrics, settings)
 
 
 def _checked_baseline(baseline: RunResult, command: ReplayCommand, stride: int,
@@ -607,7 +659,8 @@ def _checked_baseline(baseline: RunResult, command: ReplayCommand, stride: int,
 
 
 def _keep_unsuppressed(context: RunContext, results: dict[str, RunResult],
-                       staged: StagedFolder, error: PluginError) -> None:
+                       staged: StagedFolder, error: PluginError,
+                       figure_data: dict[str, FigureData] | None = None) -> None:
     """Move the staging folder into place with the unsuppressed run's outputs, a
     metrics.json that records the device's failure under ``runs.suppressed``, and the
     report (with the unsuppressed run's figures) saying what failed."""
@@ -625,7 +678,7 @@ def _keep_unsuppressed(context: RunContext, results: dict[str, RunResult],
     }
     write_json(staged.path / "metrics.json", summary)
     if scenario.outputs.figures:
-        write_figures(context, results, summary)
+        write_figures(context, results, summary, figure_data)
     write_report(context, results, summary, error=str(error))
     staged.commit()
 

@@ -12,7 +12,8 @@ Hostile input is bounded before anything is built from it: a scenario file is at
 ``MAX_YAML_NODES`` values once its aliases are expanded (checked on the parser's event
 stream, so an alias bomb is refused without being expanded); a key given twice in one
 mapping is refused; every number is finite; every sampled series a scenario asks for
-(physics steps, synthetic or sweep samples) is at most ``MAX_SAMPLES`` long and every
+(physics steps, synthetic or sweep samples) is at most ``MAX_SAMPLES`` long (the physics
+steps of a run that streams its memory, `streams_memory`: ``MAX_STREAMED_STEPS``) and every
 workspace map at most ``MAX_WORKSPACE_POINTS`` tilts, checked before any array is made;
 values in messages are shortened (rig.errors.shorten).
 """
@@ -42,6 +43,7 @@ from rig.signals import MAX_SAMPLES
 __all__ = [
     "MAX_DURATION_S",
     "MAX_SAMPLES",
+    "MAX_STREAMED_STEPS",
     "MAX_WORKSPACE_POINTS",
     "MAX_YAML_BYTES",
     "MAX_YAML_DEPTH",
@@ -66,6 +68,7 @@ __all__ = [
     "dump_scenario",
     "load_scenario",
     "parse_scenario",
+    "streams_memory",
     "validate_options",
     "with_overrides",
     "workspace_point_count",
@@ -385,10 +388,21 @@ def workspace_point_count(extent_deg: float, resolution_deg: float) -> float:
     return (2.0 * extent_deg / resolution_deg + 1.0) ** 2
 
 
-def _require_samples(samples: float, what: str) -> None:
-    if samples > MAX_SAMPLES:
+def _require_samples(samples: float, what: str, limit: int = MAX_SAMPLES) -> None:
+    if samples > limit:
         raise ValueError(f"{what} would have {samples:.3g} samples, more than the limit of "
-                         f"{MAX_SAMPLES:,}")
+                         f"{limit:,}")
+
+
+MAX_STREAMED_STEPS = 100_000_000
+"""Physics steps of a run whose memory does not grow with it (`streams_memory`: replay
+without devices; rig.run_stream): 27.8 h at 1 kHz. Other runs keep `MAX_SAMPLES`."""
+
+
+def streams_memory(scenario: Scenario) -> bool:
+    """Whether a run of the scenario is simulated segment by segment (rig.run_stream):
+    replay mode without devices."""
+    return scenario.mode == "replay" and not scenario.devices
 
 
 class Scenario(_Strict):
@@ -417,7 +431,8 @@ class Scenario(_Strict):
     def _bounded(self) -> Scenario:
         if self.duration_s is not None:
             _require_samples(self.duration_s * self.rig.physics_hz,
-                             "the run (duration_s x rig.physics_hz)")
+                             "the run (duration_s x rig.physics_hz)",
+                             MAX_STREAMED_STEPS if streams_memory(self) else MAX_SAMPLES)
         return self
 
 

@@ -30,6 +30,7 @@ from rig.metrics import (
 __all__ = [
     "SuppressionMetrics",
     "compare_suppression",
+    "suppression_from_spectra",
     "suppression_metrics",
     "suppression_to_dict",
 ]
@@ -115,6 +116,15 @@ def suppression_metrics(
     after = settled(after, rate_hz, settings.settle_s)
     frequencies, psd_before = power_spectrum(before, rate_hz, settings.segment_s)
     _, psd_after = power_spectrum(after, rate_hz, settings.segment_s)
+    return suppression_from_spectra(frequencies, psd_before, psd_after, settings)
+
+
+def suppression_from_spectra(
+    frequencies: np.ndarray, psd_before: np.ndarray, psd_after: np.ndarray,
+    settings: MetricSettings,
+) -> SuppressionMetrics:
+    """`suppression_metrics` from the two runs' Welch spectra of one axis (bins in Hz,
+    PSD in rad^2/Hz, after the settle time), e.g. a long run's streamed ones."""
     tremor_before = band_power(frequencies, psd_before, settings.tremor_band_hz)
     tremor_after = band_power(frequencies, psd_after, settings.tremor_band_hz)
     voluntary_before = band_power(frequencies, psd_before, settings.voluntary_band_hz)

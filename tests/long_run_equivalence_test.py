@@ -99,7 +99,14 @@ def _assert_close(found: Any, stored: Any, where: str) -> None:
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_same_metrics_and_trajectory_bytes_as_before(case: str, tmp_path: Path) -> None:
+def test_same_metrics_and_trajectory_bytes_as_before(case: str, tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    # short segments and blocks, so that these short runs cross many of each
+    import rig.run_stream
+    import rig.streaming_metrics
+
+    monkeypatch.setattr(rig.run_stream, "SEGMENT_S", 1.3)
+    monkeypatch.setattr(rig.streaming_metrics, "BLOCK_SAMPLES", 777)
     stored = json.loads(REFERENCE.read_text())[case]
     found = _run(case, tmp_path / "out")
     assert found["trajectory_sha256"] == stored["trajectory_sha256"]
