@@ -37,4 +37,5 @@ nav:
   - Benchmark: benchmark.md
   - Output safety: safety.md
   - Performance: performance.md
+  - Long runs: long-runs.md
   - Testing: testing.md

@@ -1,0 +1,143 @@
+"""Memory and time of a run against its duration (issue 21), and of jobs run one after
+another in one worker process.
+
+    nice -n 10 python benchmarks/long_run_memory.py [--durations 30 300 3600]
+        [--baseline SOURCE_TREE] [--baseline-durations 30 300] [--jobs 6]
+
+Each duration is a synthetic replay (5 Hz tremor on three axes, the paper's rig and DC
+motors at 1 kHz, outputs at 250 Hz) with every output on: trajectory.csv, the Rerun
+recording saved, the figures and report.html. Each runs in a fresh process, which prints
+its peak resident memory (``ru_maxrss``), wall time, the real-time factor (simulated
+seconds per wall second) and the sizes of what it wrote. ``--baseline`` runs the same
+scenario with another source tree of tremor-rig (e.g. ``git archive`` of main before the
+change) for ``--baseline-durations``, side by side, so the ratios are measured on the
+same loaded machine. ``--jobs N`` then runs N 30 s jobs one after another in one process
+(as a reused worker of ``rig.parallel`` or Dask runs them) and prints its resident memory
+after each.
+
+Targets: peak memory flat within 100 MB from 30 s to 1 h; the real-time factor
+unchanged (within the machine's noise) across durations and against the baseline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+_CHILD = r"""
+import json, resource, sys, tempfile, time
+from pathlib import Path
+from rig.bundled import SCENARIOS_DIR
+from rig.run import run_scenario
+from rig.scenario import parse_scenario
+
+duration = float(sys.argv[1])
+document = {
+    "name": "long-run", "seed": 1, "duration_s": duration,
+    "input": {"synthetic": {"frequency_hz": 5, "amplitude_deg": [2, 4, 3],
+                            "duration_s": duration, "rate_hz": 200}},
+    "outputs": {"rerun": "save", "figures": True, "sample_hz": 250},
+}
+with tempfile.TemporaryDirectory() as folder:
+    out = Path(folder) / "out"
+    start = time.perf_counter()
+    run_scenario(parse_scenario(document, "long-run"), SCENARIOS_DIR, out)
+    wall = time.perf_counter() - start
+    sizes = {path.name: path.stat().st_size for path in out.rglob("*") if path.is_file()}
+    figures = sum(size for name, size in sizes.items() if name.endswith(".png"))
+print(json.dumps({
+    "duration_s": duration,
+    "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    "wall_s": wall, "realtime_factor": duration / wall,
+    "trajectory_mb": sizes.get("trajectory.csv", 0) / 1e6,
+    "recording_mb": sizes.get("recording.rrd", 0) / 1e6,
+    "report_kb": sizes.get("report.html", 0) / 1e3, "figures_kb": figures / 1e3}))
+"""
+
+_JOBS = r"""
+import gc, json, os, sys, tempfile
+from pathlib import Path
+from rig.bundled import SCENARIOS_DIR
+from rig.run import run_scenario
+from rig.scenario import parse_scenario
+
+def resident_mb():
+    with open("/proc/self/statm") as handle:
+        return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+document = {
+    "name": "job", "seed": 1, "duration_s": 30.0,
+    "input": {"synthetic": {"frequency_hz": 5, "amplitude_deg": [2, 4, 3],
+                            "duration_s": 30, "rate_hz": 200}},
+    "outputs": {"rerun": "save", "figures": True},
+}
+resident = []
+for job in range(int(sys.argv[1])):
+    with tempfile.TemporaryDirectory() as folder:
+        run_scenario(parse_scenario({**document, "seed": job}, "job"), SCENARIOS_DIR,
+                     Path(folder) / "out")
+    gc.collect()
+    resident.append(resident_mb())
+print(json.dumps(resident))
+"""
+
+
+def _run(code: str, args: list[str], source: str | None) -> str:
+    environment = dict(os.environ)
+    if source is not None:
+        environment["PYTHONPATH"] = source
+    done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                          env=environment, check=False)
+    if done.returncode != 0:
+        raise SystemExit(done.stderr.strip().splitlines()[-1])
+    return done.stdout.strip().splitlines()[-1]
+
+
+def _row(label: str, figures: dict) -> str:
+    return (f"{label:<9} {figures['duration_s']:>7.0f} {figures['peak_rss_mb']:>9.0f} "
+            f"{figures['wall_s']:>8.1f} {figures['realtime_factor']:>6.2f} "
+            f"{figures['trajectory_mb']:>9.1f} {figures['recording_mb']:>9.1f} "
+            f"{figures['report_kb']:>7.1f} {figures['figures_kb']:>8.0f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--durations", type=float, nargs="+", default=[30.0, 300.0, 3600.0])
+    parser.add_argument("--baseline", help="another tremor-rig source tree to compare with")
+    parser.add_argument("--baseline-durations", type=float, nargs="+", default=[30.0, 300.0])
+    parser.add_argument("--jobs", type=int, default=0)
+    options = parser.parse_args()
+    print(f"{'code':<9} {'sim_s':>7} {'peak_MB':>9} {'wall_s':>8} {'RTF':>6} "
+          f"{'csv_MB':>9} {'rrd_MB':>9} {'html_kB':>7} {'png_kB':>8}")
+    rows = []
+    for duration in options.durations:
+        if options.baseline and duration in options.baseline_durations:
+            before = json.loads(_run(_CHILD, [str(duration)], options.baseline))
+            print(_row("baseline", before), flush=True)
+        figures = json.loads(_run(_CHILD, [str(duration)], None))
+        rows.append(figures)
+        print(_row("this", figures), flush=True)
+        if options.baseline and duration in options.baseline_durations:
+            print(f"{'':<9} {'':>7} {figures['peak_rss_mb'] / before['peak_rss_mb']:>8.2f}x "
+                  f"{'':>8} {figures['realtime_factor'] / before['realtime_factor']:>5.2f}x"
+                  "  (this / baseline)", flush=True)
+    if len(rows) > 1:
+        spread = max(r["peak_rss_mb"] for r in rows) - min(r["peak_rss_mb"] for r in rows)
+        speeds = [r["realtime_factor"] for r in rows]
+        print(f"peak memory spread over {rows[0]['duration_s']:g}-{rows[-1]['duration_s']:g} s:"
+              f" {spread:.0f} MB (target <= 100); real-time factor "
+              f"{min(speeds):.2f}-{max(speeds):.2f}")
+    if options.jobs:
+        resident = json.loads(_run(_JOBS, [str(options.jobs)], None))
+        print("resident MB after each 30 s job in one process: "
+              + " ".join(f"{value:.0f}" for value in resident)
+              + f"  (growth after the first: {resident[-1] - resident[0]:+.0f} MB)")
+
+
+if __name__ == "__main__":
+    with tempfile.TemporaryDirectory():
+        main()
