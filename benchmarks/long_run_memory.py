@@ -42,10 +42,25 @@ document = {
                             "duration_s": duration, "rate_hz": 200}},
     "outputs": {"rerun": "save", "figures": True, "sample_hz": 250},
 }
+def resident_mb():
+    with open("/proc/self/statm") as handle:
+        return int(handle.read().split()[1]) * 4096 / 2**20
+
+last = [0.0]
+def progress(phase, fraction):  # a trace of resident memory, on stderr, every 60 s
+    now = time.perf_counter()
+    if now - last[0] > 60.0 or fraction == 1.0:
+        last[0] = now
+        print(f"  {duration:g} s run: {phase} {100 * fraction:.0f} %, resident "
+              f"{resident_mb():.0f} MB, peak so far "
+              f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB",
+              file=sys.stderr, flush=True)
+
 with tempfile.TemporaryDirectory() as folder:
     out = Path(folder) / "out"
     start = time.perf_counter()
-    run_scenario(parse_scenario(document, "long-run"), SCENARIOS_DIR, out)
+    run_scenario(parse_scenario(document, "long-run"), SCENARIOS_DIR, out,
+                 progress=progress if duration > 300 else None)
     wall = time.perf_counter() - start
     sizes = {path.name: path.stat().st_size for path in out.rglob("*") if path.is_file()}
     figures = sum(size for name, size in sizes.items() if name.endswith(".png"))
@@ -90,10 +105,10 @@ def _run(code: str, args: list[str], source: str | None) -> str:
     environment = dict(os.environ)
     if source is not None:
         environment["PYTHONPATH"] = source
-    done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
-                          env=environment, check=False)
+    done = subprocess.run([sys.executable, "-c", code, *args], stdout=subprocess.PIPE,
+                          text=True, env=environment, check=False)
     if done.returncode != 0:
-        raise SystemExit(done.stderr.strip().splitlines()[-1])
+        raise SystemExit(f"the {args} run failed (its error is above)")
     return done.stdout.strip().splitlines()[-1]
 
 

@@ -100,6 +100,7 @@ class RerunObserver:
             if result.device_wrenches is not None:
                 columns["device_wrench"] = result.device_wrenches[rows]
             recording.log_chunk(result.run, result.t[rows], columns)
+        recording.flush()
 
     @hookimpl
     def tremor_rig_run_end(self, context: RunContext, metrics: dict[str, Any]) -> None:

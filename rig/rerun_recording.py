@@ -553,6 +553,12 @@ class RerunRecording:
         finally:
             self._rec.disconnect()
 
+    def flush(self) -> None:
+        """Write what is logged so far to the file (mode ``"save"``; a viewer takes it as it
+        comes), so the stream's buffers do not grow over a long run."""
+        if not self._closed and self._mode == "save":
+            self._rec.flush()
+
     # -- logging
 
     def _check_run(self, run: str) -> _RunModel:

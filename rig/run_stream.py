@@ -175,12 +175,13 @@ class RunRecorder:
 
 
 def output_subset(result: RunResult, rows: slice) -> RunResult:
-    """Some output samples of a RunResult, without metrics."""
+    """Some output samples of a RunResult, without metrics: copies, so that keeping them
+    does not keep the arrays they were taken from (a segment's physics rows)."""
     wrenches = result.device_wrenches
-    return replace(result, t=result.t[rows], reference=result.reference[rows],
-                   simulated=result.simulated[rows],
-                   device_wrenches=None if wrenches is None else wrenches[rows], metrics={},
-                   **{name: getattr(result, name)[rows] for name in _FIELDS})
+    return replace(result, t=result.t[rows].copy(), reference=result.reference[rows].copy(),
+                   simulated=result.simulated[rows].copy(),
+                   device_wrenches=None if wrenches is None else wrenches[rows].copy(),
+                   metrics={}, **{name: getattr(result, name)[rows].copy() for name in _FIELDS})
 
 
 def _envelope(spill: SampleSpill, available: Sequence[str]

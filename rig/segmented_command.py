@@ -39,7 +39,7 @@ from rig.workspace import poses_about_pivot
 
 __all__ = ["SegmentedCommand", "plan_command"]
 
-_CHECK_ROWS = 200_000
+_CHECK_ROWS = 20_000
 """Rows per block of the reachability check before the run."""
 
 
