@@ -555,6 +555,7 @@ def run_scenario(
         progress(input_phase, 1.0)
     command = build_command(scenario, geometry, world_settings, motion, source,
                             segmented=streams_memory(scenario))
+    del motion  # the command holds what it needs of the input (a long run's memory)
     runs = (UNSUPPRESSED, SUPPRESSED) if devices else (UNSUPPRESSED,)
 
     with staged, _closing_observers(manager):
