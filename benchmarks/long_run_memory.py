@@ -9,8 +9,9 @@ motors at 1 kHz, outputs at 250 Hz) with every output on: trajectory.csv, the Re
 recording saved, the figures and report.html. Each runs in a fresh process, which prints
 its peak resident memory (``ru_maxrss``), wall time, the real-time factor (simulated
 seconds per wall second) and the sizes of what it wrote. ``--baseline`` runs the same
-scenario with another source tree of tremor-rig (e.g. ``git archive`` of main before the
-change) for ``--baseline-durations``, side by side, so the ratios are measured on the
+scenario with another source tree of tremor-rig for ``--baseline-durations``, side by
+side (a folder holding ``rig/`` and ``rig_plugins/``: ``git archive main rig plugins | tar
+-x -C DIR && ln -s plugins DIR/rig_plugins``), so the ratios are measured on the
 same loaded machine. ``--jobs N`` then runs N 30 s jobs one after another in one process
 (as a reused worker of ``rig.parallel`` or Dask runs them) and prints its resident memory
 after each.
@@ -28,7 +29,16 @@ import subprocess
 import sys
 import tempfile
 
-_CHILD = r"""
+_SOURCE = r"""
+import os, sys
+if os.environ.get("TREMOR_RIG_SOURCE"):  # another tree: past the editable install's finder
+    sys.meta_path = [f for f in sys.meta_path if "editable" not in repr(f)]
+    sys.path.insert(0, os.environ["TREMOR_RIG_SOURCE"])
+import rig
+print(f"  rig from {os.path.dirname(rig.__file__)}", file=sys.stderr, flush=True)
+"""
+
+_CHILD = _SOURCE + r"""
 import json, resource, sys, tempfile, time
 from pathlib import Path
 from rig.bundled import SCENARIOS_DIR
@@ -73,7 +83,7 @@ print(json.dumps({
     "report_kb": sizes.get("report.html", 0) / 1e3, "figures_kb": figures / 1e3}))
 """
 
-_JOBS = r"""
+_JOBS = _SOURCE + r"""
 import gc, json, os, sys, tempfile
 from pathlib import Path
 from rig.bundled import SCENARIOS_DIR
@@ -103,8 +113,9 @@ print(json.dumps(resident))
 
 def _run(code: str, args: list[str], source: str | None) -> str:
     environment = dict(os.environ)
+    environment.pop("TREMOR_RIG_SOURCE", None)
     if source is not None:
-        environment["PYTHONPATH"] = source
+        environment["TREMOR_RIG_SOURCE"] = source
     done = subprocess.run([sys.executable, "-c", code, *args], stdout=subprocess.PIPE,
                           text=True, env=environment, check=False)
     if done.returncode != 0:
