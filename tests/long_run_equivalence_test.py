@@ -2,7 +2,12 @@
 streaming recorder (issue 21): the values are stored from the main branch before it.
 
 Regenerate the stored values only on purpose (a change meant to alter results):
-``python tests/long_run_equivalence_test.py --write``.
+``python tests/long_run_equivalence_test.py --write``. When main's physics changes (a
+merged branch), store them from main's code, not this branch's: ``git archive main rig
+plugins | tar -x -C DIR && ln -s plugins DIR/rig_plugins``, then run the module with
+``--write`` with DIR first on ``sys.path`` and the editable install's finder removed from
+``sys.meta_path`` (as benchmarks/long_run_memory.py does for ``--baseline``). Stored from
+main a14e7d9.
 """
 
 from __future__ import annotations
