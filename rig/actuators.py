@@ -263,6 +263,15 @@ class ServoDrive(ABC):
         self.limited_steps = np.zeros(6, dtype=np.int64)  # of those, at a voltage/current limit
         self._mass_matrix = np.eye(6)
         self._steps: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self.horn_load: np.ndarray | None = None  # the coming step's known load (below)
+
+    def carry_load(self) -> None:
+        """From now on the servo loop sets :attr:`horn_load` before each step: the torque
+        (6,) N m that known external loads (the devices' wrench on the tool, J^-T
+        mapped) put on the horns over the step, or None. The drives solve their implicit
+        step with it, so a load meets the servos' stiff damping within the step it acts
+        in (an explicit load, seen one step late, makes the rig too compliant)."""
+        self.horn_load = np.zeros(6)
 
     def set_mass_matrix(self, mass_matrix: np.ndarray) -> None:
         """The servo-space inertia (6, 6) at the current configuration."""
@@ -349,7 +358,12 @@ class IdealDrive(ServoDrive):
         drive = stiffness * (setpoint + self.dt * setpoint_rate - angles) + damping * setpoint_rate
         if feedforward is not None:
             drive = drive + feedforward
-        torque, end_rates = self._solve(rates, drive, total_damping, b"pd")
+        load = self.horn_load
+        if load is None:
+            torque, end_rates = self._solve(rates, drive, total_damping, b"pd")
+        else:  # M w' = drive + load - C w': the servos' torque is the total less the load
+            total, end_rates = self._solve(rates, drive + load, total_damping, b"pd")
+            torque = total - load
         self.telemetry = DriveTelemetry.of_row(
             np.concatenate((torque, np.zeros(12), torque * end_rates))
         )
@@ -383,8 +397,9 @@ class ArmatureDrive(ServoDrive):
         devices), M (w measured - w the drive's step predicted) / dt, for drives whose
         friction must hold against it; None with no Coulomb friction or no last step."""
         if self._predicted_rates is None or not self._electro.has_coulomb_friction:
-            return None
-        return self._mass_matrix @ (rates - self._predicted_rates) / self.dt
+            return self.horn_load  # the known load (ServoDrive.carry_load), if any
+        estimate = self._mass_matrix @ (rates - self._predicted_rates) / self.dt
+        return estimate if self.horn_load is None else estimate + self.horn_load
 
     def _solve_limited(self, rates: np.ndarray, law_voltage: np.ndarray) -> StepSolution:
         """The step with the active set of limited servos (rig.electromechanics); keeps
@@ -435,6 +450,7 @@ class DCMotorDrive(ArmatureDrive):
         self._no_feedforward = np.zeros(6)
         self._fused: np.ndarray | None = None
         self._pid_rows, self._law_rows = self._mass_free_maps()
+        self._no_load = np.zeros(6)
         self.reset(np.zeros(6))
 
     def reset(self, angles: np.ndarray) -> None:
@@ -443,6 +459,11 @@ class DCMotorDrive(ArmatureDrive):
 
     def set_mass_matrix(self, mass_matrix: np.ndarray) -> None:
         super().set_mass_matrix(mass_matrix)
+        self._fused = None
+
+    def carry_load(self) -> None:
+        super().carry_load()
+        self._electro.carry_load()
         self._fused = None
 
     def describe(self) -> dict[str, Any]:
@@ -469,12 +490,14 @@ class DCMotorDrive(ArmatureDrive):
         return np.vstack([derivative, integral, error]), v0
 
     def _fused_map(self) -> np.ndarray:
-        """The all-free step as one linear map (48, 54): [new PID states (18), torque,
-        <i>, i_end, <w>, V0 (30)] of the input of :meth:`_mass_free_maps`."""
-        step = self._electro.free_step_matrix()  # (30, 18) of [w0, i0, V0]
-        selection = np.eye(54)
-        start = np.vstack((selection[6:12], selection[48:54], self._law_rows))
-        return np.vstack((self._pid_rows, step @ start))
+        """The all-free step as one linear map (48, 60): [new PID states (18), torque,
+        <i>, i_end, <w>, V0 (30)] of the input of :meth:`_mass_free_maps` and the horn
+        load (6)."""
+        step = self._electro.free_step_matrix()  # (30, 24) of [w0, i0, V0, load]
+        selection = np.eye(60)
+        start = np.vstack((selection[6:12], selection[48:54],
+                           np.hstack((self._law_rows, np.zeros((6, 6)))), selection[54:60]))
+        return np.vstack((np.hstack((self._pid_rows, np.zeros((18, 6)))), step @ start))
 
     def _feedforward_voltage(self, setpoint_rate, feedforward) -> np.ndarray:
         if feedforward is None or not self.wants_feedforward:
@@ -490,8 +513,9 @@ class DCMotorDrive(ArmatureDrive):
             if self._fused is None:
                 self._fused = self._fused_map()
             out = np.empty(48)
+            load = self._no_load if self.horn_load is None else self.horn_load
             inputs = np.concatenate((angles, rates, setpoint, setpoint_rate, self._pid, v_ff,
-                                     self._current))
+                                     self._current, load))
             motor = self.motor
             if free_step(self._fused, inputs, motor.supply_voltage, motor.current_limit, out):
                 self._pid = out[:18]
@@ -559,6 +583,11 @@ class DigitalDCMotorDrive(ArmatureDrive):
         super().set_mass_matrix(mass_matrix)
         self._step_matrix = None
 
+    def carry_load(self) -> None:
+        super().carry_load()
+        self._electro.carry_load()
+        self._step_matrix = None
+
     def describe(self) -> dict[str, Any]:
         gains, settings = self.gains, self.settings
         model = {"model": self.model} if getattr(self, "model", None) else {}
@@ -583,7 +612,8 @@ class DigitalDCMotorDrive(ArmatureDrive):
             if self._step_matrix is None:
                 self._step_matrix = self._electro.free_step_matrix()
             row, current = np.empty(24), np.empty(6)
-            if _held_voltage_step(self._step_matrix, rates, self._current, self._held,
+            load = _NO_LOAD if self.horn_load is None else self.horn_load
+            if _held_voltage_step(self._step_matrix, rates, self._current, self._held, load,
                                   motor.supply_voltage, motor.current_limit, row, current):
                 self._current = current
                 if self._any_at_supply:
@@ -595,21 +625,24 @@ class DigitalDCMotorDrive(ArmatureDrive):
         return solution.torque
 
 
+_NO_LOAD = np.zeros(6)
+
+
 @numba.njit(cache=True, error_model="numpy")
-def _held_voltage_step(matrix, rates, current, held, supply, current_limit, row,
+def _held_voltage_step(matrix, rates, current, held, load, supply, current_limit, row,
                        end_current) -> bool:
-    """The digital drive's all-free step (rig.electromechanics.free_step on [w0, i0, V]):
-    the telemetry row [torque, V, <i>, V <i>] (24) and the end current (6); False if a
-    limit is passed (the caller then solves the active set)."""
+    """The digital drive's all-free step (rig.electromechanics.free_step on
+    [w0, i0, V, load]): the telemetry row [torque, V, <i>, V <i>] (24) and the end
+    current (6); False if a limit is passed (the caller then solves the active set)."""
     for j in range(6):
         torque = mean_current = end = 0.0
         for i in range(6):
             torque += matrix[j, i] * rates[i] + matrix[j, 6 + i] * current[i] \
-                + matrix[j, 12 + i] * held[i]
+                + matrix[j, 12 + i] * held[i] + matrix[j, 18 + i] * load[i]
             mean_current += matrix[6 + j, i] * rates[i] + matrix[6 + j, 6 + i] * current[i] \
-                + matrix[6 + j, 12 + i] * held[i]
+                + matrix[6 + j, 12 + i] * held[i] + matrix[6 + j, 18 + i] * load[i]
             end += matrix[12 + j, i] * rates[i] + matrix[12 + j, 6 + i] * current[i] \
-                + matrix[12 + j, 12 + i] * held[i]
+                + matrix[12 + j, 12 + i] * held[i] + matrix[12 + j, 18 + i] * load[i]
         voltage = held[j]
         if not (-supply <= voltage <= supply):
             return False

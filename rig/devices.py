@@ -197,12 +197,17 @@ class Device(ABC):
         (3, 3) kg m^2 about the device's centre of mass, tool frame.
     mount_position
         (3,) m: where the device sits, in the tool (platform) frame.
+    centre_of_mass
+        (3,) m, tool frame: the centre of the rigidly carried mass; None (the default)
+        puts it at the mount. The mass, this centre and the inertia ride on the tool in
+        PyBullet in every mode (rig.payload).
     """
 
     name: str = "device"
     mass: float = 0.0
     inertia: np.ndarray = np.zeros((3, 3))
     mount_position: np.ndarray = np.zeros(3)
+    centre_of_mass: np.ndarray | None = None
 
     def attach(self, world: Any) -> None:  # noqa: B027 - optional for passive models
         """Called once when the device is mounted; may add PyBullet bodies to ``world``."""

@@ -17,7 +17,7 @@ import numpy as np
 
 from rig import kinematics
 from rig.geometry import PlatformGeometry
-from rig.inertia import horn_inertia, platform_inertia, tool_inertia
+from rig.inertia import BodyInertia, horn_inertia, platform_inertia, tool_inertia
 
 __all__ = ["platform_spatial_inertia", "servo_mass_matrix", "static_servo_torques"]
 
@@ -27,18 +27,25 @@ def _skew(vector: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
-def _platform_bodies(geometry: PlatformGeometry, rotation: np.ndarray):
-    """(mass, centre from the platform origin, inertia about the centre), base frame."""
-    for body in (platform_inertia(geometry), tool_inertia(geometry)):
+def _platform_bodies(geometry: PlatformGeometry, rotation: np.ndarray,
+                     payload: BodyInertia | None = None):
+    """(mass, centre from the platform origin, inertia about the centre), base frame:
+    plate, tool and the devices' payload (rig.payload) when there is one."""
+    bodies = (platform_inertia(geometry), tool_inertia(geometry))
+    if payload is not None:
+        bodies += (payload,)
+    for body in bodies:
         yield body.mass, rotation @ body.centre, rotation @ body.tensor @ rotation.T
 
 
-def platform_spatial_inertia(geometry: PlatformGeometry, pose: np.ndarray) -> np.ndarray:
-    """6x6 inertia of platform + tool for the twist [v; omega] of the platform origin."""
+def platform_spatial_inertia(geometry: PlatformGeometry, pose: np.ndarray,
+                             payload: BodyInertia | None = None) -> np.ndarray:
+    """6x6 inertia of platform + tool (+ payload) for the twist [v; omega] of the
+    platform origin."""
     pose = np.asarray(pose, dtype=float)
     rotation = kinematics.rotation_matrices(pose[3], pose[4], pose[5])
     inertia = np.zeros((6, 6))
-    for mass, centre, tensor in _platform_bodies(geometry, rotation):
+    for mass, centre, tensor in _platform_bodies(geometry, rotation, payload):
         c = _skew(centre)
         inertia[:3, :3] += mass * np.eye(3)
         inertia[:3, 3:] += -mass * c
@@ -84,6 +91,17 @@ def _mass_constants(geometry: PlatformGeometry) -> tuple[np.ndarray, np.ndarray]
     return body_inertia, horns
 
 
+def _payload_spatial_inertia(payload: BodyInertia) -> np.ndarray:
+    """The payload's spatial inertia (6, 6) in the platform frame, about its origin."""
+    c = _skew(payload.centre)
+    inertia = np.zeros((6, 6))
+    inertia[:3, :3] = payload.mass * np.eye(3)
+    inertia[:3, 3:] = -payload.mass * c
+    inertia[3:, :3] = payload.mass * c
+    inertia[3:, 3:] = payload.tensor - payload.mass * c @ c
+    return inertia
+
+
 @numba.njit(cache=True, error_model="numpy")
 def _rotation_kernel(phi: float, theta: float, psi: float) -> np.ndarray:
     """R = Rz(psi) Ry(theta) Rx(phi) of one pose, as rig.kinematics.rotation_matrices."""
@@ -102,14 +120,17 @@ def servo_mass_matrix(
     pose: np.ndarray,
     angles: np.ndarray,
     reflected_rotor_inertia: float = 0.0,
+    payload: BodyInertia | None = None,
 ) -> np.ndarray:
     """Servo-space inertia M with kinetic energy 1/2 Delta'^T M Delta', (6, 6) kg m^2.
 
-    Platform + tool through J^-1 (their spatial inertia rotated from the platform frame),
-    each horn about its shaft, each rod from its end velocities (module docstring); all
-    six legs at once, for one configuration.
+    Platform + tool (+ the devices' payload, optional) through J^-1 (their spatial
+    inertia rotated from the platform frame), each horn about its shaft, each rod from its
+    end velocities (module docstring); all six legs at once, for one configuration.
     """
     body_inertia, horns = _mass_constants(geometry)
+    if payload is not None:
+        body_inertia = body_inertia + _payload_spatial_inertia(payload)
     return _servo_mass_matrix(
         np.asarray(pose, dtype=float), np.asarray(angles, dtype=float),
         geometry.platform_anchors, geometry.base_anchors, geometry.horn_directions,
@@ -188,11 +209,13 @@ def static_servo_torques(
     pose: np.ndarray,
     gravity: np.ndarray,
     angles: np.ndarray | None = None,
+    payload: BodyInertia | None = None,
 ) -> np.ndarray:
     """Servo torques that hold the rig still at ``pose`` under ``gravity`` (m/s^2), N m (6,).
 
     Virtual work: tau = -sum_b (m_b g) . d x_b / d Delta for the horns, rods (centre of
-    mass at the rod's midpoint) and platform + tool (through J^-T, paper eq. 3).
+    mass at the rod's midpoint) and platform + tool (+ payload, optional; through J^-T,
+    paper eq. 3).
     """
     pose = np.asarray(pose, dtype=float)
     gravity = np.asarray(gravity, dtype=float)
@@ -203,7 +226,7 @@ def static_servo_torques(
     tip_maps, point_maps, j_inverse = _leg_velocity_maps(geometry, pose, angles)
     rotation = kinematics.rotation_matrices(pose[3], pose[4], pose[5])
     wrench = np.zeros(6)
-    for mass, centre, _ in _platform_bodies(geometry, rotation):
+    for mass, centre, _ in _platform_bodies(geometry, rotation, payload):
         wrench[:3] += mass * gravity
         wrench[3:] += np.cross(centre, mass * gravity)
     generalized = j_inverse.T @ wrench

@@ -134,6 +134,7 @@ class ElectromechanicalStep:
         self.dt = dt
         self.rate_gain = rate_gain
         self.has_coulomb_friction = armature.coulomb_friction > 0.0
+        self.carries_load = self.has_coulomb_friction  # horn-torque inputs in the maps
         self._mass = np.eye(6)
         self._maps: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
@@ -141,6 +142,14 @@ class ElectromechanicalStep:
         """The servo-space inertia (6, 6) at the current configuration."""
         self._mass = np.array(mass_matrix, dtype=float)
         self._maps.clear()
+
+    def carry_load(self) -> None:
+        """Give the maps their horn-torque inputs (a known load within the step, e.g. the
+        devices' wrench on the tool), which a rig without loads does without (a smaller
+        exponential at each inertia refresh)."""
+        if not self.carries_load:
+            self.carries_load = True
+            self._maps.clear()
 
     def maps(self, sticking: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(end, average) maps (12, 24) for constant inputs: [w, i] = map @ [w0, i0, V, f].
@@ -178,8 +187,9 @@ class ElectromechanicalStep:
             system[6 + j, 6 + j] = -a.resistance / a.inductance
             inputs[6 + j, j] = 1.0 / a.inductance
         # the horn-torque inputs are only needed with Coulomb friction (they carry it and
-        # the load it holds against); without, a smaller exponential (36 against 48)
-        width = 12 + (12 if self.has_coulomb_friction else 6)
+        # the load it holds against) or a known load; without, a smaller exponential (36
+        # against 48)
+        width = 12 + (12 if self.carries_load else 6)
         # Van Loan: expm([[H, I], [0, 0]] dt) with H = [[A, B], [0, 0]] gives e^(H dt)
         # (top left) and its integral over the step (top right)
         block = np.zeros((2 * width, 2 * width))
@@ -288,18 +298,23 @@ class ElectromechanicalStep:
                             np.asarray(modes[:6], np.int64), friction_modes, end[:6])
 
     def free_step_matrix(self) -> np.ndarray:
-        """The all-free step as one map (30, 18): [torque, <i>, i_end, <w>, V] of
-        [w0, i0, V0], for the compiled fast path (:func:`free_step`); only without
-        Coulomb friction (``has_coulomb_friction``), whose modes it does not solve."""
+        """The all-free step as one map (30, 24): [torque, <i>, i_end, <w>, V] of
+        [w0, i0, V0, load], for the compiled fast path (:func:`free_step`); the load
+        (horn torques, N m) acts only once :meth:`carry_load` was called (its columns
+        are zero before). Only without Coulomb friction (``has_coulomb_friction``), whose
+        modes it does not solve."""
         a = self.armature
         n = a.gear_ratio
         sticking = np.zeros(6, dtype=bool)
         end_map, average_map = self.maps(sticking)
-        # V = V0 - G <w> with <w> = W [w0, i0] + Q V: V = (I + G Q)^-1 (V0 - G W [w0, i0])
+        # V = V0 - G <w> with <w> = W [w0, i0] + Q V + F f:
+        # V = (I + G Q)^-1 (V0 - G W [w0, i0] - G F f)
         law = np.linalg.solve(np.eye(6) + self.rate_gain * average_map[:6, 12:18],
-                              np.hstack((-self.rate_gain * average_map[:6, :12], np.eye(6))))
-        state = np.vstack((np.eye(12, 18), law))  # [w0, i0, V] of [w0, i0, V0]
-        end, average = end_map[:, :18] @ state, average_map[:, :18] @ state
+                              np.hstack((-self.rate_gain * average_map[:6, :12], np.eye(6),
+                                         -self.rate_gain * average_map[:6, 18:24])))
+        # [w0, i0, V, f] of [w0, i0, V0, f]
+        state = np.vstack((np.eye(12, 24), law, np.eye(6, 24, 18)))
+        end, average = end_map @ state, average_map @ state
         speed, mean_current = average[:6], average[6:]
         torque = (a.gear_efficiency * n * a.torque_constant * mean_current
                   - self._horn_damping(sticking)[:, None] * speed)

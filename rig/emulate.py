@@ -38,6 +38,7 @@ from rig import kinematics
 from rig.actuators import ServoDrive
 from rig.devices import Device, ToolState, check_wrench
 from rig.errors import KinematicsError, PluginError, ScenarioError
+from rig.payload import device_body
 from rig.physics import RigState, RigWorld
 from rig.plugins import DEFAULT_STEP_TIMEOUT_S, guarded_call
 from rig.replay import ReplayCommand
@@ -90,9 +91,9 @@ def _rigid_axis_inertia(devices: Sequence[Device], pivot: np.ndarray) -> np.ndar
     """Inertia the devices add about each wrist axis at home (parallel-axis), kg m^2."""
     total = np.zeros(3)
     for device in devices:
-        arm = np.asarray(device.mount_position, dtype=float) - pivot
-        tensor = np.asarray(device.inertia, dtype=float) + device.mass * (
-            (arm @ arm) * np.eye(3) - np.outer(arm, arm))
+        body = device_body(device)
+        arm = body.centre - pivot
+        tensor = body.tensor + body.mass * ((arm @ arm) * np.eye(3) - np.outer(arm, arm))
         total += np.diag(tensor)
     return total
 

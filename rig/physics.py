@@ -24,6 +24,7 @@ import numpy as np
 from rig.c_output import quiet_c_output
 from rig.errors import PhysicsError
 from rig.geometry import PlatformGeometry
+from rig.inertia import BodyInertia
 from rig.rows import row_field
 from rig.signals import AXES
 from rig.urdf_model import LEG_FILE, PAPER_REFLECTED_ROTOR_INERTIA, PLATFORM_FILE, write_urdf
@@ -85,6 +86,11 @@ class WorldSettings:
         Largest force a loop-closure constraint may apply, N (PyBullet's default 500).
     solver_iterations
         Constraint solver iterations per step.
+    solver_residual_threshold
+        The constraint solver stops iterating below this residual. PyBullet's default,
+        1e-7, leaves the loop closures soft under a varying load (the tool's compliance to
+        a 20 Hz torque 10 % high at 1 kHz against 10 kHz, the loops open by 3.4e-7 m);
+        1e-10 closes them to 1e-8 m and converges it (rig.compliance).
     max_loop_error
         Stability guard: the largest rod-end to anchor gap allowed, m.
     max_platform_speed, max_platform_rate
@@ -97,6 +103,7 @@ class WorldSettings:
     reflected_rotor_inertia: float = PAPER_REFLECTED_ROTOR_INERTIA
     constraint_max_force: float = 500.0
     solver_iterations: int = 100
+    solver_residual_threshold: float = 1e-10
     max_loop_error: float = 1.0e-3
     max_platform_speed: float = 2.0
     max_platform_rate: float = 50.0
@@ -206,10 +213,13 @@ class RigWorld:
     """
 
     def __init__(
-        self, geometry: PlatformGeometry | None = None, settings: WorldSettings | None = None
+        self, geometry: PlatformGeometry | None = None, settings: WorldSettings | None = None,
+        payload: BodyInertia | None = None,
     ) -> None:
         self.geometry = geometry or PlatformGeometry()
         self.settings = settings or WorldSettings()
+        self.payload = payload  # the devices' rigid body welded to the tool (rig.payload)
+        self.tool_load = np.zeros(6)  # what push_tool applies this step (tool_load below)
         self.dt = self.settings.dt
         self.physics_hz = self.settings.physics_hz
         self._home_height = self.geometry.home_height
@@ -218,7 +228,8 @@ class RigWorld:
                         self.settings.max_platform_rate)
         self.gravity = gravity_vector(self.settings.gravity)
         self._folder = tempfile.TemporaryDirectory(prefix="tremor-rig-urdf-")
-        write_urdf(self.geometry, Path(self._folder.name), self.settings.reflected_rotor_inertia)
+        write_urdf(self.geometry, Path(self._folder.name), self.settings.reflected_rotor_inertia,
+                   payload)
         mode = pybullet.GUI if self.settings.gui else pybullet.DIRECT
         self.client = pybullet.connect(mode)
         if self.client < 0:
@@ -240,7 +251,8 @@ class RigWorld:
         c = self._call
         c(pybullet.resetSimulation)
         c(pybullet.setPhysicsEngineParameter, fixedTimeStep=self.dt, numSubSteps=0,
-          numSolverIterations=self.settings.solver_iterations, deterministicOverlappingPairs=1)
+          numSolverIterations=self.settings.solver_iterations, deterministicOverlappingPairs=1,
+          solverResidualThreshold=self.settings.solver_residual_threshold)
         c(pybullet.setGravity, *self.gravity.tolist())
         folder = Path(self._folder.name)
         flags = pybullet.URDF_USE_INERTIA_FROM_FILE
@@ -311,6 +323,7 @@ class RigWorld:
         pybullet.setJointMotorControlArray(self.legs, self.servo_joints, pybullet.TORQUE_CONTROL,
                                            forces=forces, physicsClientId=self.client)
         pybullet.stepSimulation(physicsClientId=self.client)
+        self.tool_load = np.zeros(6)
         self.time += self.dt
         self._sense(forces)
         return self.state
@@ -439,6 +452,7 @@ class RigWorld:
         (N m), both in the base frame. A part that is exactly zero is not sent (it would
         add nothing to what PyBullet applies)."""
         force, torque = list(map(float, force)), list(map(float, torque))
+        self._add_tool_load(force, torque, point)
         if any(force):
             pybullet.applyExternalForce(self.platform, self.tool_link, force,
                                         list(map(float, point)), pybullet.WORLD_FRAME,
@@ -446,6 +460,24 @@ class RigWorld:
         if any(torque):
             pybullet.applyExternalTorque(self.platform, self.tool_link, torque,
                                          pybullet.WORLD_FRAME, physicsClientId=self.client)
+
+    def _add_tool_load(self, force: list[float], torque: list[float],
+                       point: list[float] | np.ndarray) -> None:
+        """Sum what is pushed on the tool this step into :attr:`tool_load`: [force (N);
+        moment about the platform origin (N m)], base frame, for the drives' exact step
+        (rig.simulation hands it to them as a horn load, then clears it)."""
+        fx, fy, fz = force
+        origin = self.state.platform_pose
+        rx = float(point[0]) - float(origin[0])
+        ry = float(point[1]) - float(origin[1])
+        rz = float(point[2]) - float(origin[2]) - self._home_height
+        load = self.tool_load
+        load[0] += fx
+        load[1] += fy
+        load[2] += fz
+        load[3] += ry * fz - rz * fy + torque[0]
+        load[4] += rz * fx - rx * fz + torque[1]
+        load[5] += rx * fy - ry * fx + torque[2]
 
     # end ------------------------------------------------------------------------------
 

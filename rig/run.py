@@ -31,6 +31,7 @@ from rig.control import PidGains, bandwidth_pid, digital_pid
 from rig.digital_control import DigitalSettings
 from rig.errors import KinematicsError, PhysicsError, PluginError, ScenarioError
 from rig.geometry import PlatformGeometry
+from rig.payload import device_payload
 from rig.physics import RigWorld, WorldSettings
 from rig.plugins import make_device, plugin_manager, step_watchdog
 from rig.recording_input import recording_motion
@@ -382,7 +383,8 @@ def _simulate_run(
     scenario = context.scenario
     if progress is not None:
         progress(run, 0.0)
-    with RigWorld(context.geometry, context.world_settings) as world:
+    with RigWorld(context.geometry, context.world_settings,
+                  payload=device_payload(devices)) as world:
         drive = build_drive(scenario, world.dt)
         steps = command.t.size
         stride = context.output_stride

@@ -70,6 +70,12 @@ class SimulationRecord:
     tool_wrenches: np.ndarray
 
 
+def _jacobian_inverse(geometry: PlatformGeometry, state: RigState) -> np.ndarray:
+    """J^-1 (6, 6) at the measured configuration: the platform twist per servo rate."""
+    return kinematics.jacobian_inverse(geometry, state.platform_pose[None],
+                                       state.servo_angles[None])[0]
+
+
 StepObserver = Callable[[int, RigState], None]
 SetpointSource = Callable[[int, RigState], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -120,6 +126,7 @@ def simulate(
     static = np.zeros(6)
     mass = np.eye(6)
     state = world.state
+    j_inverse = None  # J^-1 at the last refresh, once a load is pushed on the tool
     for k in range(steps):
         if before_step is not None:
             before_step(k, state)
@@ -127,12 +134,22 @@ def simulate(
             setpoints[k], setpoint_rates[k], accelerations[k] = setpoint_source(k, state)
         if k % refresh_every == 0:
             mass = dynamics.servo_mass_matrix(
-                geometry, state.platform_pose, state.servo_angles, rotor
+                geometry, state.platform_pose, state.servo_angles, rotor, world.payload
             )
             drive.set_mass_matrix(mass)
+            if j_inverse is not None:
+                j_inverse = _jacobian_inverse(geometry, state)
+        tool_load = world.tool_load
+        if j_inverse is not None or tool_load.any():
+            # what is pushed on the tool this step enters the drive's implicit step as a
+            # load on the horns, J^-T [F; M] (the virtual work of the wrench)
+            if j_inverse is None:
+                drive.carry_load()
+                j_inverse = _jacobian_inverse(geometry, state)
+            drive.horn_load = j_inverse.T @ tool_load
             if wants_feedforward:
                 static = dynamics.static_servo_torques(
-                    geometry, state.platform_pose, gravity, state.servo_angles
+                    geometry, state.platform_pose, gravity, state.servo_angles, world.payload
                 )
         feedforward = static + mass @ accelerations[k] if wants_feedforward else None
         torques = drive.torques(
@@ -143,6 +160,8 @@ def simulate(
         electrical[k] = drive.telemetry.row[6:]
         if on_step is not None:
             on_step(k, state)
+    if j_inverse is not None:
+        drive.horn_load = None
     fields = {name: rows[:, where].copy() for name, where in RigState.RECORDED}
     return SimulationRecord(
         t=trajectory.t + dt,

@@ -205,7 +205,7 @@ def _legs_urdf(geometry: PlatformGeometry, reflected_rotor_inertia: float) -> st
     return "".join(parts)
 
 
-def _platform_urdf(geometry: PlatformGeometry) -> str:
+def _platform_urdf(geometry: PlatformGeometry, payload: BodyInertia | None = None) -> str:
     plate_radius = geometry.platform_radius + PLATFORM_RADIUS_MARGIN
     plate = platform_inertia(geometry)
     plate_visual = _visual(
@@ -224,6 +224,9 @@ def _platform_urdf(geometry: PlatformGeometry) -> str:
         _joint("tool_mount", "fixed", "platform", "tool", np.zeros(3)),
         _link("tool", tool, tool_visual),
     ]
+    if payload is not None:  # the devices' rigid bodies, welded to the tool (rig.payload)
+        parts += [_joint("payload_mount", "fixed", "tool", "payload", np.zeros(3)),
+                  _link("payload", payload)]
     for i in range(6):
         leg = i + 1
         parts += [
@@ -236,16 +239,19 @@ def _platform_urdf(geometry: PlatformGeometry) -> str:
 
 
 def urdf_texts(
-    geometry: PlatformGeometry, reflected_rotor_inertia: float = PAPER_REFLECTED_ROTOR_INERTIA
+    geometry: PlatformGeometry, reflected_rotor_inertia: float = PAPER_REFLECTED_ROTOR_INERTIA,
+    payload: BodyInertia | None = None,
 ) -> dict[str, str]:
     """The two URDF files of a geometry, by file name.
 
     ``reflected_rotor_inertia`` (kg m^2, n^2 J of the servo motor) is added to each horn
     about its servo axis: the rotor's inertia through the gear is part of the dynamics.
+    ``payload``, optional, is the devices' rigid body on the tool (rig.payload), a
+    ``payload`` link welded to the tool.
     """
     return {
         LEG_FILE: _legs_urdf(geometry, reflected_rotor_inertia),
-        PLATFORM_FILE: _platform_urdf(geometry),
+        PLATFORM_FILE: _platform_urdf(geometry, payload),
     }
 
 
@@ -253,12 +259,14 @@ def write_urdf(
     geometry: PlatformGeometry,
     folder: Path = URDF_DIR,
     reflected_rotor_inertia: float = PAPER_REFLECTED_ROTOR_INERTIA,
+    payload: BodyInertia | None = None,
 ) -> list[Path]:
-    """Write the URDF files of a geometry into ``folder``; returns their paths."""
+    """Write the URDF files of a geometry (and a payload, optional) into ``folder``;
+    returns their paths."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     written = []
-    for name, text in urdf_texts(geometry, reflected_rotor_inertia).items():
+    for name, text in urdf_texts(geometry, reflected_rotor_inertia, payload).items():
         path = folder / name
         temporary = path.with_suffix(".tmp")
         temporary.write_text(text)
