@@ -25,6 +25,7 @@ import numpy as np
 
 from rig.bundled import SCENARIOS_DIR
 from rig.emulate import simulate_with_devices
+from rig.payload import device_payload
 from rig.physics import RigWorld
 from rig.plugins import make_device, plugin_manager
 from rig.replay import replay_command
@@ -54,7 +55,7 @@ def timed_run(name: str, duration_s: float) -> tuple[float, float, float]:
     settings = build_world_settings(scenario)
     command = replay_command(geometry, build_input(scenario, folder), settings.physics_hz,
                              build_replay_settings(scenario), duration_s)
-    with RigWorld(geometry, settings) as world:
+    with RigWorld(geometry, settings, payload=device_payload(devices)) as world:
         drive = build_drive(scenario, world.dt)
         start, wall = time.process_time(), time.perf_counter()
         record, _, _ = simulate_with_devices(world, drive, command, devices, scenario)

@@ -63,7 +63,7 @@ def tool_compliance(
     frequency_hz: float, physics_hz: float = 1000.0, mode: str = "replay",
     amplitude_nm: float = 0.05, settle_s: float = 0.4, measure_s: float = 0.4,
     drive: ServoDrive | None = None, emulate: Any = None, rest_s: float = 0.05,
-    ramp_s: float = 0.2, gravity: str = "none",
+    ramp_s: float = 0.2, gravity: str = "none", coupling: str = "sensor",
 ) -> complex:
     """The EX/FL compliance (rad/N m, a phasor: its angle is the phase of the motion
     against the torque) of the rig at ``physics_hz`` to a torque at the tool.
@@ -71,7 +71,7 @@ def tool_compliance(
     ``mode`` "replay" holds the servos at home under the paper's DC drive (or
     ``drive``); "emulate" runs the virtual wrist (rig.emulate) with the torque as its
     only device, ``emulate`` the scenario-like settings it reads (None: the default
-    wrist, the pivot at the platform centre).
+    wrist and sensor, the pivot at the platform centre, ``coupling`` sensor or ideal).
     """
     cycles = max(1, round(measure_s * frequency_hz))
     measure = cycles / frequency_hz
@@ -91,11 +91,13 @@ def tool_compliance(
             record = simulate(world, drive, trajectory, before_step=push)
         elif mode == "emulate":
             from rig.emulate import simulate_with_devices
+            from rig.scenario import EmulateSpec
 
             settings = emulate or SimpleNamespace(
                 replay=SimpleNamespace(pivot_height_mm=0.0), devices=[], mode="emulate",
                 wrist=SimpleNamespace(inertia_kgm2=None, damping_nms_per_rad=None,
-                                      stiffness_nm_per_rad=None))
+                                      stiffness_nm_per_rad=None),
+                emulate=EmulateSpec(coupling=coupling), seed=0)
             command = ReplayCommand(trajectory.t + world.dt, np.zeros((steps, 3)), AXES,
                                     trajectory, Clipping(np.zeros(0), np.zeros(0)))
             record, _, _ = simulate_with_devices(world, drive, command, [torque], settings)

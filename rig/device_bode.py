@@ -58,6 +58,7 @@ class DeviceResponse:
 
 def _emulate(scenario: Scenario, device: DeviceChoice | None):
     from rig.emulate import simulate_with_devices
+    from rig.payload import device_payload
     from rig.physics import RigWorld
     from rig.plugins import make_device, plugin_manager
     from rig.run import build_command, build_drive, build_geometry, build_world_settings
@@ -70,7 +71,7 @@ def _emulate(scenario: Scenario, device: DeviceChoice | None):
         command = build_command(scenario, geometry, settings, motion, "bode --device")
         devices = [] if device is None else [
             make_device(plugin_manager(), device.name, device.params, f"--device {device.label}")]
-        with RigWorld(geometry, settings) as world:
+        with RigWorld(geometry, settings, payload=device_payload(devices)) as world:
             record, _, _ = simulate_with_devices(world, build_drive(scenario, world.dt),
                                                  command, devices, scenario)
         times = np.concatenate([[0.0], record.t])

@@ -38,7 +38,9 @@ from rig import kinematics
 from rig.actuators import ServoDrive
 from rig.devices import Device, ToolState, check_wrench
 from rig.errors import KinematicsError, PluginError, ScenarioError
-from rig.payload import device_body
+from rig.force_sensor import ForceSensor, ForceSensorSettings
+from rig.inertia import BodyInertia, tool_inertia
+from rig.payload import combine_bodies, device_body
 from rig.physics import RigState, RigWorld
 from rig.plugins import DEFAULT_STEP_TIMEOUT_S, guarded_call
 from rig.replay import ReplayCommand
@@ -181,21 +183,52 @@ def _add_device_load(wrench, row, device, pivot, generalized, total, point):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _gravity_torques(angles, rotation, bodies, gravity, out):
+    """Generalized wrist torques (3,) of the weights of ``bodies`` (n, 4): [mass, centre
+    from the pivot in the tool frame], at wrist angles whose rotation is given: E^T of
+    the sum of (R r) x (m g). Compiled."""
+    mx = my = mz = 0.0
+    for b in range(bodies.shape[0]):
+        m = bodies[b, 0]
+        rx = rotation[0, 0] * bodies[b, 1] + rotation[0, 1] * bodies[b, 2] \
+            + rotation[0, 2] * bodies[b, 3]
+        ry = rotation[1, 0] * bodies[b, 1] + rotation[1, 1] * bodies[b, 2] \
+            + rotation[1, 2] * bodies[b, 3]
+        rz = rotation[2, 0] * bodies[b, 1] + rotation[2, 1] * bodies[b, 2] \
+            + rotation[2, 2] * bodies[b, 3]
+        mx += m * (ry * gravity[2] - rz * gravity[1])
+        my += m * (rz * gravity[0] - rx * gravity[2])
+        mz += m * (rx * gravity[1] - ry * gravity[0])
+    ct, st = math.cos(angles[1]), math.sin(angles[1])
+    cp, sp = math.cos(angles[2]), math.sin(angles[2])
+    out[0] = cp * ct * mx + sp * ct * my - st * mz
+    out[1] = -sp * mx + cp * my
+    out[2] = mz
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _wrist_setpoint(q, q_rate, tremor_torque, load, inertia, damping, stiffness, dt,
-                    pivot_height, legs, scalars, last_angles, last_rates, setpoint):
+                    pivot_height, legs, scalars, last_angles, last_rates, setpoint,
+                    weights, gravity):
     """Advance the virtual wrist one step and make the servo setpoint; compiled.
 
-    I q'' + B q' + K q = tau_tremor + tau_device (semi-implicit Euler), then the platform
-    pose of the wrist angles about the pivot and its inverse kinematics (paper eqs 1-15).
-    ``setpoint`` (3, 6) receives the previous step's angles, the rate toward the new ones
-    and its change; returns whether every leg is feasible.
+    I q'' + B q' + K q = tau_tremor + tau_device + tau_gravity(q) (semi-implicit Euler;
+    ``weights`` (n, 4) the hand and the devices' masses and centres about the pivot,
+    rig.emulate._gravity_torques), then the platform pose of the wrist angles about the
+    pivot and its inverse kinematics (paper eqs 1-15). ``setpoint`` (3, 6) receives the
+    previous step's angles, the rate toward the new ones and its change; returns whether
+    every leg is feasible.
     """
+    rotation = np.empty((3, 3))
+    weight = np.zeros(3)
+    if weights.shape[0]:
+        kinematics.rotation_matrix(q[0], q[1], q[2], rotation)
+        _gravity_torques(q, rotation, weights, gravity, weight)
     for a in range(3):
-        acceleration = (tremor_torque[a] + load[a] - damping[a] * q_rate[a]
+        acceleration = (tremor_torque[a] + load[a] + weight[a] - damping[a] * q_rate[a]
                         - stiffness[a] * q[a]) / inertia[a]
         q_rate[a] = q_rate[a] + dt * acceleration
         q[a] = q[a] + dt * q_rate[a]
-    rotation = np.empty((3, 3))
     kinematics.rotation_matrix(q[0], q[1], q[2], rotation)
     sines, cosines = np.empty(6), np.empty(6)
     faults = np.empty(6, dtype=np.uint8)
@@ -311,11 +344,14 @@ def simulate_with_devices(
     scenario: Any,
     *,
     on_step: StepObserver | None = None,
+    report: dict[str, Any] | None = None,
 ) -> tuple[SimulationRecord, np.ndarray, dict[str, dict[str, float]]]:
     """Run replay with devices, or emulate mode (with or without devices).
 
     Returns the record, the devices' summed load per step, (N, 6): force (N) and moment
     about the wrist pivot (N m), base frame, and each device's peak torque and power.
+    In emulate mode ``report``, optional, receives what metrics.json records of the
+    coupling (rig.emulate._emulate_report).
     """
     pivot_height = scenario.replay.pivot_height_mm * 1e-3
     timeouts = [getattr(spec, "step_timeout_s", DEFAULT_STEP_TIMEOUT_S)
@@ -331,12 +367,22 @@ def simulate_with_devices(
         return record, loop.wrenches, loop.peaks()
 
     wrist = wrist_from_spec(scenario.wrist)
+    coupling = _coupling(scenario)
     inertia = wrist.inertia + _rigid_axis_inertia(devices, loop.pivot)
     dt = world.dt
     reference = command.reference
     rates_ref = np.gradient(reference, dt, axis=0)
     tremor_torque = (wrist.inertia * np.gradient(rates_ref, dt, axis=0)
                      + wrist.damping * rates_ref + wrist.stiffness * reference)
+    hand = _hand_weight(scenario)
+    weights = np.array([hand] + [_device_weight(device, loop.pivot) for device in devices]
+                       ).reshape(-1, 4)
+    if not np.any(world.gravity) or not np.any(weights[:, 0]):
+        weights = np.zeros((0, 4))
+    if weights.shape[0]:
+        # the patient's muscles hold the hand's own weight along the input motion: the
+        # tremor torque includes it, so that with no device the input is reproduced
+        tremor_torque -= _hand_gravity_along(reference, hand, world.gravity)
     geometry = world.geometry
     legs, scalars = kinematics.leg_constants(geometry)
     q = np.zeros(3)
@@ -344,16 +390,33 @@ def simulate_with_devices(
     last_angles = np.zeros(6)
     last_rates = np.zeros(6)
     damping, stiffness = wrist.damping, wrist.stiffness
+    gravity = world.gravity
+    sensor = None
+    if coupling["coupling"] == "sensor":
+        sensor = _force_sensor(world, devices, scenario, loop.pivot, steps, coupling)
+    error = np.zeros(3)  # sum of squared (sensed less applied) generalized device torques
+    applied_squares = np.zeros(3)
+    previous_load = np.zeros(3)
 
     def setpoint(k: int, state: RigState) -> np.ndarray:
         # the virtual wrist advances to the step's end; the drive takes the setpoint at the
         # step's start with its rate (rig.simulation), so it is given the wrist's previous
         # pose and the rate toward the new one
+        nonlocal previous_load
         load = loop.loads(k, state)
+        if sensor is not None:
+            sensed = sensor.read(k, state._row, state._previous)
+            if k % sensor.every == 0 and k > 0:
+                # the sample reflects the loads of the step just simulated
+                miss = sensor.noiseless - previous_load
+                error[:] += miss * miss
+                applied_squares[:] += previous_load * previous_load
+            previous_load = load
+            load = sensed
         made = np.empty((3, 6))
         if not _wrist_setpoint(q, q_rate, tremor_torque[k], load, inertia, damping,
                                stiffness, dt, pivot_height, legs, scalars, last_angles,
-                               last_rates, made):
+                               last_rates, made, weights, gravity):
             solution = kinematics.inverse(geometry, poses_about_pivot(q, pivot_height))
             leg = int(np.argmax(solution.faults[0] != 0))
             axis = AXES[int(np.argmax(np.abs(q)))]
@@ -364,4 +427,89 @@ def simulate_with_devices(
         return made
 
     record = simulate(world, drive, trajectory, on_step=on_step, setpoint_source=setpoint)
+    if report is not None:
+        report.update(_emulate_report(coupling, wrist, inertia, hand, weights, sensor,
+                                      error, applied_squares))
     return record, loop.wrenches, loop.peaks()
+
+
+def _coupling(scenario: Any) -> dict[str, Any]:
+    """The scenario's ``emulate`` block as plain values (defaults when it has none)."""
+    spec = getattr(scenario, "emulate", None)
+    if spec is None:
+        from rig.scenario import EmulateSpec
+
+        spec = EmulateSpec(coupling="ideal")
+    return spec.model_dump()
+
+
+def _hand_weight(scenario: Any) -> list[float]:
+    """The virtual hand as a point weight [mass, centre from the pivot (tool frame)]."""
+    values = _coupling(scenario)
+    return [values["hand_mass_kg"], 0.0, 0.0, values["hand_centre_mm"] * 1e-3]
+
+
+def _device_weight(device: Device, pivot: np.ndarray) -> list[float]:
+    body = device_body(device)
+    return [body.mass, *(body.centre - pivot).tolist()]
+
+
+def _hand_gravity_along(reference: np.ndarray, hand: list[float],
+                        gravity: np.ndarray) -> np.ndarray:
+    """The hand's generalized gravity torques (N, 3) along the wrist angles (N, 3)."""
+    rotations = kinematics.rotation_matrices(reference[:, 0], reference[:, 1],
+                                             reference[:, 2])
+    arm = rotations @ np.asarray(hand[1:])
+    moment = np.cross(arm, hand[0] * gravity)
+    ct, st = np.cos(reference[:, 1]), np.sin(reference[:, 1])
+    cp, sp = np.cos(reference[:, 2]), np.sin(reference[:, 2])
+    return np.stack([cp * ct * moment[:, 0] + sp * ct * moment[:, 1] - st * moment[:, 2],
+                     -sp * moment[:, 0] + cp * moment[:, 1], moment[:, 2]], axis=1)
+
+
+def _force_sensor(world: RigWorld, devices: Sequence[Device], scenario: Any,
+                  pivot: np.ndarray, steps: int, coupling: dict[str, Any]) -> ForceSensor:
+    """The force/torque sensor of the scenario, with its model of what it carries: the
+    tool (its mass scaled by ``tool_model_mass_scale``) and the devices' rigid bodies."""
+    spec = coupling["force_sensor"]
+
+    def axes(value: Any) -> list[float]:
+        return np.broadcast_to(np.asarray(value, dtype=float), (3,)).tolist()
+
+    settings = ForceSensorSettings(
+        rate_hz=spec["rate_hz"], latency_s=spec["latency_s"],
+        noise=tuple(axes(spec["force_noise_n"]) + axes(spec["torque_noise_nm"])),
+        bias=tuple(axes(spec["force_bias_n"]) + axes(spec["torque_bias_nm"])),
+        seed=int(getattr(scenario, "seed", 0)))
+    tool = tool_inertia(world.geometry)
+    scale = coupling["tool_model_mass_scale"]
+    tool = BodyInertia(tool.mass * scale, tool.centre, tool.tensor * scale)
+    model = combine_bodies([tool] + [device_body(device) for device in devices])
+    return ForceSensor(settings, world.physics_hz, model, tool_inertia(world.geometry).centre,
+                       pivot, world.gravity, steps)
+
+
+def _emulate_report(coupling: dict[str, Any], wrist: VirtualWrist, inertia: np.ndarray,
+                    hand: list[float], weights: np.ndarray, sensor: ForceSensor | None,
+                    error: np.ndarray, applied_squares: np.ndarray) -> dict[str, Any]:
+    """What metrics.json records of emulate mode: the coupling, the virtual wrist (its
+    own and its total inertia), the hand's weight, and for the sensor its settings and
+    the compensation's error (RMS of sensed less applied device torques, per axis)."""
+    report: dict[str, Any] = {
+        "coupling": coupling["coupling"],
+        "wrist": {"inertia_kgm2": wrist.inertia.tolist(),
+                  "inertia_with_devices_kgm2": inertia.tolist(),
+                  "damping_nms_per_rad": wrist.damping.tolist(),
+                  "stiffness_nm_per_rad": wrist.stiffness.tolist()},
+        "hand": {"mass_kg": hand[0], "centre_mm": 1e3 * hand[3],
+                 "weight_included": bool(weights.shape[0])},
+    }
+    if sensor is not None:
+        samples = max(1, sensor._sample - 1)
+        report["force_sensor"] = {**coupling["force_sensor"],
+                                  "tool_model_mass_scale": coupling["tool_model_mass_scale"]}
+        report["sensor_model_error_nm"] = dict(zip(AXES, np.sqrt(error / samples).tolist(),
+                                                   strict=True))
+        report["device_torque_rms_nm"] = dict(zip(
+            AXES, np.sqrt(applied_squares / samples).tolist(), strict=True))
+    return report

@@ -401,17 +401,21 @@ def _simulate_run(
         if devices or scenario.mode == "emulate":
             from rig.emulate import simulate_with_devices
 
+            emulate_figures: dict[str, Any] = {}
             with step_watchdog():
                 record, wrenches, device_figures = simulate_with_devices(
-                    world, drive, command, devices, scenario, on_step=on_step
+                    world, drive, command, devices, scenario, on_step=on_step,
+                    report=emulate_figures
                 )
         else:
             record = simulate(world, drive, command.trajectory, on_step=on_step)
-            wrenches, device_figures = None, {}
+            wrenches, device_figures, emulate_figures = None, {}, {}
         if progress is not None:
             progress(run, 1.0)
     result = _result(context, run, command, record, wrenches)
     result.metrics["drive"] = drive.describe()
+    if emulate_figures:
+        result.metrics["emulate"] = emulate_figures
     if devices:
         result.metrics["devices"] = device_figures
     return result

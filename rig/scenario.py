@@ -318,6 +318,36 @@ class WristSpec(_Strict):
     stiffness_nm_per_rad: float | tuple[float, float, float] | None = None
 
 
+class ForceSensorSpec(_Strict):
+    """The six-axis force/torque sensor at the tool mount (rig.force_sensor); per-axis
+    values are [Fx, Fy, Fz] in N and [Tx, Ty, Tz] in N m, or one value for all three.
+    Defaults: an ATI Mini40 SI-40-2 (noise one resolution step, bias two)."""
+
+    rate_hz: float = Field(1000.0, gt=0)
+    latency_s: float = Field(1e-3, ge=0, le=1)
+    force_noise_n: float | tuple[float, float, float] = (0.01, 0.01, 0.02)
+    torque_noise_nm: float | tuple[float, float, float] = 2.5e-4
+    force_bias_n: float | tuple[float, float, float] = (0.02, 0.02, 0.04)
+    torque_bias_nm: float | tuple[float, float, float] = 5e-4
+
+
+class EmulateSpec(_Strict):
+    """How emulate mode couples the devices to the virtual wrist (rig.emulate).
+
+    ``coupling: sensor``: an admittance controller reads the force/torque sensor and
+    compensates the tool's modelled inertia and weight; ``ideal``: the devices' wrench
+    enters the virtual wrist directly (a labelled reference). ``hand_mass_kg`` and
+    ``hand_centre_mm`` (from the pivot along the tool axis) give the virtual hand's
+    weight; ``tool_model_mass_scale`` scales the tool's mass in the compensation model
+    (1: the controller knows it exactly)."""
+
+    coupling: Literal["sensor", "ideal"] = "sensor"
+    force_sensor: ForceSensorSpec = ForceSensorSpec()
+    hand_mass_kg: float = Field(0.45, ge=0, le=5)
+    hand_centre_mm: float = Field(50.0, ge=-500, le=500)
+    tool_model_mass_scale: float = Field(1.0, gt=0, le=10)
+
+
 class DeviceSpec(_Strict):
     """A device under test; ``step_timeout_s``: the step watchdog, the longest one call
     into the device (wrench, telemetry, attach) may take (rig.plugins)."""
@@ -403,6 +433,7 @@ class Scenario(_Strict):
     workspace: WorkspaceSpec = WorkspaceSpec()
     replay: ReplaySpec = ReplaySpec()
     wrist: WristSpec = WristSpec()
+    emulate: EmulateSpec = EmulateSpec()
     devices: list[DeviceSpec] = []
     outputs: OutputsSpec = OutputsSpec()
 

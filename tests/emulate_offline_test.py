@@ -7,7 +7,8 @@ The offline reference integrates I q'' + B q' + K q = tau_ref + tau_device with
 tau_ref = I q_ref'' + B q_ref' + K q_ref from a spline of the commanded reference, and
 tau_device = E(q)^T (R(q) (m - c) x F + T) written here from scipy's rotations (m the
 mount, c the pivot, E the Euler-rate map). The simulated rig (PyBullet, stiff ideal
-drive) must follow it in amplitude and phase at each load frequency.
+drive), coupled through the simulated force/torque sensor with the tool's inertia and weight
+compensated, must follow it in amplitude and phase at each load frequency.
 """
 
 from __future__ import annotations
@@ -92,6 +93,12 @@ def runs() -> dict[str, np.ndarray]:
         "input": {"synthetic": {"frequency_hz": 5.0, "duration_s": DURATION}},
         "rig": {"actuator": {"kind": "ideal"}},
         "replay": {"ramp_s": 0.5, "pivot_height_mm": PIVOT * 1e3},
+        # through the force/torque sensor (the default coupling), its noise kept but no
+        # bias or latency (the compensation is what is checked); the virtual hand
+        # weightless, as the offline reference has no gravity term
+        "emulate": {"coupling": "sensor", "hand_mass_kg": 0.0,
+                    "force_sensor": {"latency_s": 0.0, "force_bias_n": 0.0,
+                                     "torque_bias_nm": 0.0}},
         "outputs": {"figures": False, "rerun": "off"},
     }, "emulate-reference")  # for its settings; the input is the motion below
     t = np.arange(0.0, DURATION + 0.5, 1 / 200)

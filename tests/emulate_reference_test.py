@@ -17,6 +17,7 @@ import pytest
 
 from rig.bundled import SCENARIOS_DIR
 from rig.emulate import simulate_with_devices
+from rig.payload import device_payload
 from rig.physics import RigWorld
 from rig.plugins import make_device, plugin_manager
 from rig.replay import replay_command
@@ -48,7 +49,7 @@ def emulate(name: str) -> dict[str, np.ndarray]:
     settings = build_world_settings(scenario)
     command = replay_command(geometry, build_input(scenario, folder), settings.physics_hz,
                              build_replay_settings(scenario), DURATION_S)
-    with RigWorld(geometry, settings) as world:
+    with RigWorld(geometry, settings, payload=device_payload(devices)) as world:
         record, wrenches, peaks = simulate_with_devices(
             world, build_drive(scenario, world.dt), command, devices, scenario)
     values = {field: getattr(record, field)[::STRIDE] for field in FIELDS}
