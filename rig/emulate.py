@@ -37,6 +37,7 @@ import numpy as np
 from rig import kinematics
 from rig.actuators import ServoDrive
 from rig.devices import Device, ToolState, check_wrench
+from rig.emulate_limits import check_rate_coupling, check_weight_holds
 from rig.errors import KinematicsError, PluginError, ScenarioError
 from rig.force_sensor import ForceSensor, ForceSensorSettings
 from rig.inertia import BodyInertia, tool_inertia
@@ -392,8 +393,15 @@ def simulate_with_devices(
     damping, stiffness = wrist.damping, wrist.stiffness
     gravity = world.gravity
     sensor = None
+    delay_steps = 2  # the tool state is measured after the last step, which followed the
+    # setpoint made the step before
     if coupling["coupling"] == "sensor":
         sensor = _force_sensor(world, devices, scenario, loop.pivot, steps, coupling)
+        delay_steps += sensor.every * sensor.settings.samples_of_latency() + sensor.every - 1
+    # what the numerics cannot hold is refused before the first step (rig.emulate_limits)
+    check_rate_coupling(devices, inertia, damping, stiffness, loop.pivot, dt, delay_steps,
+                        "emulate")
+    check_weight_holds(geometry, stiffness, weights[1:], gravity, pivot_height, "emulate")
     error = np.zeros(3)  # sum of squared (sensed less applied) generalized device torques
     applied_squares = np.zeros(3)
     previous_load = np.zeros(3)
