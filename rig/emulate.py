@@ -36,6 +36,7 @@ import numpy as np
 
 from rig import kinematics
 from rig.actuators import ServoDrive
+from rig.device_imu import DeviceImu, ImuSettings
 from rig.devices import Device, ToolState, check_wrench
 from rig.emulate_limits import check_rate_coupling, check_weight_holds
 from rig.errors import KinematicsError, PluginError, ScenarioError
@@ -265,6 +266,10 @@ class _DeviceLoop:
                                  for d in self.devices]).reshape(-1, 3)
         self._row_size = _DEVICES_AT + 6 * len(self.devices)
         self._point = np.zeros(3)
+        self.imu: DeviceImu | None = None  # the devices' IMU errors (rig.device_imu)
+        self._imu_at = np.concatenate((np.arange(27, 30), *(
+            np.arange(_DEVICES_AT + 6 * d + 3, _DEVICES_AT + 6 * d + 6)
+            for d in range(len(self.devices))))).astype(np.int64)
 
     def peaks(self) -> dict[str, dict[str, float]]:
         """Each device's peak torque (N m) and power (W) over the run."""
@@ -279,6 +284,8 @@ class _DeviceLoop:
         _tool_readings(state.platform_pose, state.platform_twist, state.platform_acceleration,
                        self._last_rates, world.physics_hz, world.geometry.home_height,
                        self._mounts, world.gravity, row)
+        if self.imu is not None:
+            row[self._imu_at] = self.imu.read(row[self._imu_at])
         tool = self.tool
         tool.time = state.time
         tool.wrist_angles = row[_ANGLES]
@@ -361,6 +368,8 @@ def simulate_with_devices(
         guarded_call(device.name, "attach()", device.attach, world, timeout_s=timeout)
     steps = command.t.size
     loop = _DeviceLoop(world, devices, pivot_height, steps, timeouts)
+    if devices:
+        loop.imu = DeviceImu(_imu_settings(scenario), len(devices), world.physics_hz, steps)
     trajectory = command.trajectory
     if scenario.mode != "emulate":
         record = simulate(world, drive, trajectory, on_step=on_step,
@@ -439,6 +448,16 @@ def simulate_with_devices(
         report.update(_emulate_report(coupling, wrist, inertia, hand, weights, sensor,
                                       error, applied_squares))
     return record, loop.wrenches, loop.peaks()
+
+
+def _imu_settings(scenario: Any) -> ImuSettings:
+    """The scenario's ``device_imu`` block (the defaults when it has none)."""
+    spec = getattr(scenario, "device_imu", None)
+    if spec is None:
+        return ImuSettings(seed=int(getattr(scenario, "seed", 0)))
+    return ImuSettings(math.radians(spec.gyro_noise_dps), spec.accel_noise_mps2,
+                       math.radians(spec.gyro_bias_range_dps), spec.accel_bias_range_mps2,
+                       spec.latency_s, int(getattr(scenario, "seed", 0)) + 1)
 
 
 def _coupling(scenario: Any) -> dict[str, Any]:

@@ -348,6 +348,18 @@ class EmulateSpec(_Strict):
     tool_model_mass_scale: float = Field(1.0, gt=0, le=10)
 
 
+class DeviceImuSpec(_Strict):
+    """The IMU each device reads (rig.device_imu): RMS noise per physics step, the range
+    its constant bias is drawn from (seeded, per axis, within +/-) and its latency.
+    Defaults: an InvenSense MPU-6050 over its 188 Hz filter setting."""
+
+    gyro_noise_dps: float = Field(0.0686, ge=0)
+    accel_noise_mps2: float = Field(0.0538, ge=0)
+    gyro_bias_range_dps: float = Field(20.0, ge=0)
+    accel_bias_range_mps2: float = Field(0.4903, ge=0)
+    latency_s: float = Field(2e-3, ge=0, le=1)
+
+
 class DeviceSpec(_Strict):
     """A device under test; ``step_timeout_s``: the step watchdog, the longest one call
     into the device (wrench, telemetry, attach) may take (rig.plugins)."""
@@ -434,6 +446,7 @@ class Scenario(_Strict):
     replay: ReplaySpec = ReplaySpec()
     wrist: WristSpec = WristSpec()
     emulate: EmulateSpec = EmulateSpec()
+    device_imu: DeviceImuSpec = DeviceImuSpec()
     devices: list[DeviceSpec] = []
     outputs: OutputsSpec = OutputsSpec()
 
