@@ -33,6 +33,11 @@ axis, the order of the wrist tremor torques (below 1 N m) that an orthosis such 
 the bundled viscous damper's, but applied to the tremor only). Estimator gains per sample
 at 1 kHz: mu = 0.005 (weights, a time constant of about 0.2 s), mu0 = 1e-5 (frequency,
 normalized by the tremor power), mu_b = 0.001 (bias); BMFLC mu = 0.005.
+
+Body: 0.25 kg rides rigidly on the hand, centred 50 mm up the tool axis (an 80 x 60 x
+30 mm box): the hand's share of an active orthosis (they weigh 561 +/- 467 g in all,
+Nguyen & Luu, 2021; the rest sits on the forearm, off the rig). Our assumption within
+that range, not one device's figure. It rides on the tool in PyBullet (rig.payload).
 """
 
 from __future__ import annotations
@@ -45,6 +50,7 @@ import numpy as np
 from rig.devices import Device, DeviceType, Parameter, ToolState, resolve_parameters
 from rig.errors import ScenarioError
 from rig.hookspecs import hookimpl
+from rig.inertia import box_inertia
 from rig.signals import AXES
 from rig.tremor_estimators import BMFLC, TremorEstimator, WFLCTracker
 
@@ -58,7 +64,7 @@ TYPE = DeviceType(
         Parameter("max_torque_nm", 0.5, "N m", "actuator torque limit per axis"),
         Parameter("bandwidth_hz", 20.0, "Hz", "actuator (torque) bandwidth, first order"),
         Parameter("axes", "abad,exfl,supr", "", "actuated wrist axes, comma-separated"),
-        Parameter("mass_kg", 0.0, "kg", "mass carried by the hand"),
+        Parameter("mass_kg", 0.25, "kg", "mass carried by the hand (80 x 60 x 30 mm box)"),
         Parameter("wflc_mu", 0.005, "1/sample", "WFLC weight gain"),
         Parameter("wflc_mu0", 1e-5, "rad/sample", "WFLC frequency gain"),
         Parameter("wflc_mu_bias", 0.001, "1/sample", "WFLC bias gain"),
@@ -85,7 +91,7 @@ class ActiveOrthosis(Device):
         self.bandwidth = bandwidth
         self.axes = axes  # (3,) 1 where actuated
         self.mass = mass
-        self.inertia = np.zeros((3, 3))
+        self.inertia = box_inertia(mass, (0.08, 0.06, 0.03))
         self.mount_position = np.array([0.0, 0.0, 0.05])
         self.torque = np.zeros(3)  # generalized, per wrist axis
         self._power = 0.0

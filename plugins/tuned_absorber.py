@@ -30,7 +30,9 @@ three-absorber set of 28.6 g total effective mass, Gebai et al., J. Biomech. Eng
 2022; a 15.7 % mass ratio, Gebai et al., Appl. Sci. 11, 9809, 2021); with the default
 wrist mu = 0.05 * 0.1^2 / 2.5e-3 = 0.2 and zeta = 0.21. Earlier designs: Hashemi,
 Golnaraghi & Patla (Med. Biol. Eng. Comput. 42, 2004); Rahnavard et al. (J. Mech. Sci.
-Technol. 28, 2014).
+Technol. 28, 2014). The housing (frame and strap, ``housing_mass_kg``, 20 g: our
+assumption, Gebai et al. give the absorbers' effective mass only) rides rigidly on the
+tool in PyBullet (rig.payload).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from rig.devices import Device, DeviceType, Parameter, ToolState, resolve_parame
 from rig.emulate import DEFAULT_WRIST
 from rig.errors import ScenarioError
 from rig.hookspecs import hookimpl
+from rig.inertia import box_inertia
 
 NAME = "tuned-absorber"
 TYPE = DeviceType(
@@ -62,6 +65,8 @@ TYPE = DeviceType(
                   "scenario's replay.pivot_height_mm), for the mass ratio"),
         Parameter("hand_inertia_kgm2", float(DEFAULT_WRIST.inertia[1]), "kg m^2",
                   "hand inertia about the EX/FL axis, for the mass ratio"),
+        Parameter("housing_mass_kg", 0.02, "kg", "the absorber's frame and strap, rigid "
+                  "on the hand at the mount"),
     ),
 )
 
@@ -77,10 +82,12 @@ class TunedAbsorber(Device):
     name = NAME
 
     def __init__(self, mass: float, frequency: float, damping_ratio: float,
-                 mount_height: float, mass_ratio: float) -> None:
+                 mount_height: float, mass_ratio: float, housing_mass: float = 0.0) -> None:
         self.absorber_mass = mass
-        self.mass = 0.0  # the body is not carried rigidly: it acts through its spring
-        self.inertia = np.zeros((3, 3))
+        # the moving mass is not carried rigidly (it acts through its spring); the
+        # housing is, a 30 mm cube (rig.payload)
+        self.mass = housing_mass
+        self.inertia = box_inertia(housing_mass, (0.03, 0.03, 0.03))
         self.mount_position = np.array([0.0, 0.0, mount_height])
         self.frequency = frequency
         self.damping_ratio = damping_ratio
@@ -154,5 +161,8 @@ def tremor_rig_make_device(name: str, params: dict) -> Device | None:
         raise ScenarioError(f"{where}.damping_ratio must be a number >= 0, got {ratio!r}")
     if values["den_hartog_tuning"]:
         frequency = frequency / (1.0 + mass_ratio)
+    housing = values["housing_mass_kg"]
+    if housing < 0:
+        raise ScenarioError(f"{where}.housing_mass_kg must be >= 0, got {housing}")
     return TunedAbsorber(mass, frequency, float(ratio), values["mount_height_mm"] * 1e-3,
-                         mass_ratio)
+                         mass_ratio, housing)

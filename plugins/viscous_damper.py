@@ -9,6 +9,11 @@ Defaults: c = 0.1 N m s/rad per axis: at 5 Hz that equals the stiffness of a 3 N
 spring, the order of the passive wrist stiffness (Corrie et al., 2015), so the damper
 visibly suppresses tremor without locking the joint. ``max_torque_nm`` is the damper's
 force limit (saturation).
+
+Body: the damper and its cuff ride on the back of the hand, 0.1 kg centred 50 mm up the
+tool axis, a 60 x 40 x 30 mm box (our assumption: no wearable damper of this kind states
+its mass; wearable tremor orthoses weigh 561 +/- 467 g, Nguyen & Luu, 2021, and a passive
+damper sits at the light end). It rides on the tool in PyBullet (rig.payload).
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import numpy as np
 from rig.devices import Device, DeviceType, Parameter, ToolState, resolve_parameters
 from rig.errors import ScenarioError
 from rig.hookspecs import hookimpl
+from rig.inertia import box_inertia
 
 NAME = "viscous-damper"
 TYPE = DeviceType(
@@ -28,7 +34,7 @@ TYPE = DeviceType(
         Parameter("damping_exfl_nms_per_rad", 0.1, "N m s/rad", "damping of EX/FL"),
         Parameter("damping_supr_nms_per_rad", 0.1, "N m s/rad", "damping of SU/PR"),
         Parameter("max_torque_nm", 2.0, "N m", "largest damper torque per axis"),
-        Parameter("mass_kg", 0.0, "kg", "mass carried by the hand"),
+        Parameter("mass_kg", 0.1, "kg", "mass carried by the hand (60 x 40 x 30 mm box)"),
     ),
 )
 
@@ -40,7 +46,7 @@ class ViscousDamper(Device):
         self.damping = damping
         self.max_torque = max_torque
         self.mass = mass
-        self.inertia = np.zeros((3, 3))
+        self.inertia = box_inertia(mass, (0.06, 0.04, 0.03))
         self.mount_position = np.array([0.0, 0.0, 0.05])
         self._torque = np.zeros(3)
         self._power = 0.0

@@ -44,7 +44,7 @@ def test_the_viscous_damper_applies_minus_c_times_the_wrist_rate(posture) -> Non
     # the body torque T does the axis torques' work: E^T T = tau
     np.testing.assert_allclose(_rate_map(posture).T @ wrench[3:], expected, atol=1e-12)
     figures = damper.telemetry()
-    assert figures["power_w"] == pytest.approx(expected @ rates, rel=1e-12)
+    # its power figure is checked by an energy balance (tests/independent_checks_test.py)
     assert figures["power_w"] < 0  # a damper only takes energy out
     assert figures["torque_nm"] == pytest.approx(0.16, rel=1e-12)
 
@@ -52,7 +52,10 @@ def test_the_viscous_damper_applies_minus_c_times_the_wrist_rate(posture) -> Non
 def test_the_viscous_damper_saturates_at_its_force_limit() -> None:
     damper = _device("viscous-damper", {"max_torque_nm": 0.3})
     assert damper.telemetry() == {"torque_nm": 0.0, "power_w": 0.0}  # before any step
-    np.testing.assert_array_equal(damper.inertia, np.zeros((3, 3)))  # no rigid inertia
+    # its body: 0.1 kg, a 60 x 40 x 30 mm box, at the mount (m (b^2 + c^2) / 12, ...)
+    assert damper.mass == pytest.approx(0.1)
+    np.testing.assert_allclose(np.diag(damper.inertia), 0.1 / 12 * np.array(
+        [0.04**2 + 0.03**2, 0.06**2 + 0.03**2, 0.06**2 + 0.04**2]), rtol=1e-12)
     np.testing.assert_array_equal(damper.mount_position, [0.0, 0.0, 0.05])
     state = ToolState(wrist_angles=POSTURES[0], wrist_rates=np.array([10.0, -2.0, -8.0]))
     wrench = damper.wrench(state, 1e-3)
