@@ -31,6 +31,7 @@ nav:
   - Recordings: recordings.md
   - Actuators: actuators.md
   - Writing a device plug-in: plugins.md
+  - Devices on the rig: devices-on-the-rig.md
   - Python API: python-api.md
   - Architecture: architecture.md
   - Physics and its limits: physics.md

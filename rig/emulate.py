@@ -12,6 +12,17 @@ returns, which is also pushed onto the simulated tool, and the spring and damper
 of bodies it adds), as generalized wrist torques about the pivot. The virtual wrist's
 motion q drives the platform through IK and the servos, every physics step.
 
+Gravity: the wrist also carries weight, tau_gravity(q), the hand's (``emulate.hand_*``)
+and the devices' rigid bodies' under the world's gravity; tau_tremor includes the hand's
+own along the input, so only a device's weight makes the wrist sag.
+
+Coupling (``emulate.coupling``). ``sensor`` (the default): the devices act only on the
+simulated bodies; tau_device is what an admittance controller makes of the simulated
+force/torque sensor at the tool mount, sampled with noise, bias and latency, less the
+modelled inertia and weight of the tool and the devices' rigid bodies (rig.force_sensor).
+``ideal``: tau_device is the devices' own wrench, fed straight in (a labelled reference).
+What the explicit loop cannot hold is refused before the first step (rig.emulate_limits).
+
 Added mass. The load enters the virtual wrist one step late (an explicit coupling),
 which goes unstable as a device's inertia approaches the hand's. The inertia a device
 carries rigidly (its mass and inertia about the pivot) is therefore moved into the

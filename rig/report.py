@@ -307,9 +307,20 @@ def _rig(context: RunContext, results: dict[str, RunResult]) -> list[str]:
         rows = [[AXIS_LABELS[axis], _number(float(wrist.inertia[i])),
                  _number(float(wrist.damping[i])), _number(float(wrist.stiffness[i]))]
                 for i, axis in enumerate(AXES)]
+        coupling = scenario.emulate.coupling
+        sensor = scenario.emulate.force_sensor
+        how = ("the devices act on the simulated tool; an admittance controller reads the "
+               f"force/torque sensor at the tool mount ({sensor.rate_hz:g} Hz, latency "
+               f"{1e3 * sensor.latency_s:g} ms, seeded noise and bias) and subtracts the "
+               "tool's and the devices' modelled inertia and weight (coupling: sensor)"
+               if coupling == "sensor" else
+               "the devices' wrench enters the wrist directly (coupling: ideal, a reference)")
         parts += ["<h2>The virtual wrist (emulate mode)</h2>",
                   "<p>Each axis is I q'' + B q' + K q = τ<sub>tremor</sub> + "
-                  "τ<sub>device</sub>; the devices' own inertia is added to I.</p>",
+                  "τ<sub>device</sub> + τ<sub>gravity</sub>; the devices' own inertia is "
+                  f"added to I, and the hand ({scenario.emulate.hand_mass_kg:g} kg at "
+                  f"{scenario.emulate.hand_centre_mm:g} mm) and the devices carry weight. "
+                  f"Coupling: {how}.</p>",
                   _table(rows, ["axis", "inertia (kg m²)", "damping (N m s/rad)",
                                 "stiffness (N m/rad)"])]
     return parts
