@@ -112,6 +112,14 @@ def check_wearable(device: Device, where: str) -> None:
         raise ScenarioError(f"{where}: device {name!r} is mounted at {mount.tolist()} m; a "
                             f"wearable sits within {WEARABLE_MAX_MOUNT_DISTANCE_M:g} m of "
                             "the tool")
+    centre = getattr(device, "centre_of_mass", None)
+    if centre is not None:
+        centre = np.asarray(centre, dtype=float)
+        if centre.shape != (3,) or not np.all(np.isfinite(centre)) or \
+                np.linalg.norm(centre) > WEARABLE_MAX_MOUNT_DISTANCE_M:
+            raise ScenarioError(f"{where}: device {name!r} has its centre of mass at "
+                                f"{centre.tolist()} m; a wearable's lies within "
+                                f"{WEARABLE_MAX_MOUNT_DISTANCE_M:g} m of the tool")
 
 
 def check_wrench(wrench: np.ndarray) -> str | None:
