@@ -127,7 +127,8 @@ def check_wrench(wrench: np.ndarray) -> str | None:
     ``WEARABLE_MAX_FORCE_N`` / ``WEARABLE_MAX_TORQUE_NM`` rule), or None if it is fine."""
     if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
         return f"a non-finite or malformed load {np.array2string(wrench, threshold=8)}"
-    force, torque = float(np.linalg.norm(wrench[:3])), float(np.linalg.norm(wrench[3:]))
+    fx, fy, fz, tx, ty, tz = wrench.tolist()  # floats: np.linalg.norm costs more per step
+    force, torque = math.sqrt(fx * fx + fy * fy + fz * fz), math.sqrt(tx * tx + ty * ty + tz * tz)
     if force > WEARABLE_MAX_FORCE_N or torque > WEARABLE_MAX_TORQUE_NM:
         return (f"a load of {force:.3g} N and {torque:.3g} N m, beyond a wearable's "
                 f"{WEARABLE_MAX_FORCE_N:g} N and {WEARABLE_MAX_TORQUE_NM:g} N m")
