@@ -413,8 +413,9 @@ def simulate_with_devices(
     damping, stiffness = wrist.damping, wrist.stiffness
     gravity = world.gravity
     sensor = None
-    delay_steps = 2  # the tool state is measured after the last step, which followed the
-    # setpoint made the step before
+    delay_steps = 1  # the tool state is measured after the last step (the rig measured at
+    # the threshold of instability: 0.3-0.4 N m s of gyroscopic momentum against the 0.25
+    # this delay predicts, tests/emulate_limits_test.py)
     if coupling["coupling"] == "sensor":
         sensor = _force_sensor(world, devices, scenario, loop.pivot, steps, coupling)
         delay_steps += sensor.every * sensor.settings.samples_of_latency() + sensor.every - 1

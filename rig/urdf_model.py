@@ -226,7 +226,7 @@ def _platform_urdf(geometry: PlatformGeometry, payload: BodyInertia | None = Non
     ]
     if payload is not None:  # the devices' rigid bodies, welded to the tool (rig.payload)
         parts += [_joint("payload_mount", "fixed", "tool", "payload", np.zeros(3)),
-                  _link("payload", payload)]
+                  _link("payload", _strictly_physical(payload))]
     for i in range(6):
         leg = i + 1
         parts += [
@@ -236,6 +236,25 @@ def _platform_urdf(geometry: PlatformGeometry, payload: BodyInertia | None = Non
         ]
     parts.append("</robot>\n")
     return "".join(parts)
+
+
+def _strictly_physical(body: BodyInertia) -> BodyInertia:
+    """The body with its principal moments nudged, by at most 1e-9 of their sum, off the
+    triangle inequality's boundary (a thin disc's J = J/2 + J/2): PyBullet's URDF importer
+    otherwise sets an inertia that meets it with equality, rounded to 12 digits, to zero.
+    A tensor that breaks it by more is not a body's and is refused."""
+    tensor = 0.5 * (body.tensor + body.tensor.T)
+    moments = np.linalg.eigvalsh(tensor)
+    total = float(moments.sum())
+    if total <= 0.0:
+        return body
+    slack = float(moments[0] + moments[1] - moments[2])  # the tightest of the three
+    if slack < -1e-9 * total:
+        raise ValueError(f"payload inertia {np.round(moments, 9).tolist()} kg m^2 breaks the "
+                         "triangle inequality of a rigid body's principal moments")
+    if slack < 1e-9 * total:
+        tensor = tensor + 1e-9 * total * np.eye(3)
+    return BodyInertia(body.mass, body.centre, tensor)
 
 
 def urdf_texts(

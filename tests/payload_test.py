@@ -138,3 +138,20 @@ def test_a_rigid_device_raises_the_replay_peak_torque_as_statics_and_inertia_pre
         predicted[k] = torques[k] + extra_static + extra_mass @ accelerations[k]
     assert loaded > 1.2 * bare
     assert loaded == pytest.approx(np.abs(predicted).max(), rel=0.05)
+
+
+def test_a_thin_disc_payload_keeps_its_inertia_in_pybullet() -> None:
+    """A thin disc's moments (J, J/2, J/2) meet the triangle inequality with equality;
+    PyBullet's importer would zero them, so the URDF nudges them by 1e-9: PyBullet's
+    payload link has the stated inertia."""
+    import pybullet
+
+    disc = BodyInertia(0.2, np.array([0.0, 0.0, 0.08]), np.diag([1e-3, 5e-4, 5e-4]))
+    with RigWorld(GEOMETRY, payload=disc) as world:
+        links = {pybullet.getJointInfo(world.platform, j, physicsClientId=world.client)[12]
+                 .decode(): j for j in range(pybullet.getNumJoints(
+                     world.platform, physicsClientId=world.client))}
+        info = pybullet.getDynamicsInfo(world.platform, links["payload"],
+                                        physicsClientId=world.client)
+    assert info[0] == pytest.approx(0.2)
+    np.testing.assert_allclose(sorted(info[2]), [5e-4, 5e-4, 1e-3], rtol=1e-6)
