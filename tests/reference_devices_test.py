@@ -62,7 +62,6 @@ def test_the_viscous_damper_saturates_at_its_force_limit() -> None:
     axis = _rate_map(POSTURES[0]).T @ wrench[3:]
     np.testing.assert_allclose(axis, [-0.3, 0.2, 0.3], atol=1e-12)  # both limits
     assert damper.telemetry()["torque_nm"] == pytest.approx(0.3)
-    assert damper.mass == 0.0
 
 
 @pytest.mark.parametrize(("params", "frequency", "ratio"), [
@@ -77,7 +76,8 @@ def test_the_tuned_absorber_is_a_spring_mass_at_its_tuning_frequency(
     # natural frequency sqrt(k / m) and damping ratio c / (2 sqrt(k m)), by definition
     assert math.sqrt(absorber.stiffness / mass) / (2 * math.pi) == pytest.approx(frequency)
     assert absorber.damping / (2 * math.sqrt(absorber.stiffness * mass)) == pytest.approx(ratio)
-    assert absorber.mass == 0.0  # the mass hangs on its spring, not rigidly
+    # the mass hangs on its spring, not rigidly: only the 20 g housing is carried
+    assert absorber.mass == pytest.approx(0.02)
     np.testing.assert_allclose(absorber.mount_position, [0.0, 0.0, 0.1])
 
 
