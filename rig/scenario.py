@@ -351,12 +351,13 @@ class EmulateSpec(_Strict):
 class DeviceImuSpec(_Strict):
     """The IMU each device reads (rig.device_imu): RMS noise per physics step, the range
     its constant bias is drawn from (seeded, per axis, within +/-) and its latency.
-    Defaults: an InvenSense MPU-6050 over its 188 Hz filter setting."""
+    Defaults: an InvenSense MPU-6050 over its 188 Hz filter setting, zeroed at power-on
+    (no bias; its uncalibrated tolerances are 20 deg/s and 0.49 m/s^2)."""
 
     gyro_noise_dps: float = Field(0.0686, ge=0)
     accel_noise_mps2: float = Field(0.0538, ge=0)
-    gyro_bias_range_dps: float = Field(20.0, ge=0)
-    accel_bias_range_mps2: float = Field(0.4903, ge=0)
+    gyro_bias_range_dps: float = Field(0.0, ge=0)
+    accel_bias_range_mps2: float = Field(0.0, ge=0)
     latency_s: float = Field(2e-3, ge=0, le=1)
 
 

@@ -139,7 +139,8 @@ def test_the_servos_hold_a_tool_30_percent_heavier_than_the_drives_model() -> No
 
 
 def test_the_device_imu_has_its_noise_bias_and_latency() -> None:
-    settings = ImuSettings(latency_s=3e-3, seed=4)
+    settings = ImuSettings(latency_s=3e-3, seed=4, gyro_bias_range=math.radians(20.0),
+                           accel_bias_range=0.49)
     imu = DeviceImu(settings, 1, 1000.0, 4000)
     t = np.arange(4000) * 1e-3
     exact = np.zeros((t.size, 6))
