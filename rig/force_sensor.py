@@ -118,54 +118,92 @@ def _compensate(row, previous, physics_hz, model, points, gravity, noise, bias, 
     inertia and weight (module docstring); ``out`` (9) = [F_d; M_d about the pivot;
     E^T M_d], ``noiseless`` (3) the same E^T M_d without noise and bias. The row is
     rig.physics's RigState row: twist at 34:40, tool wrench at 24:30, pose at 18:24,
-    orientation quaternion at 58:62. Compiled."""
+    orientation quaternion at 58:62. Compiled, written out in scalars (it runs every
+    sensor sample; 3 x 3 products through BLAS cost more than the arithmetic)."""
     x, y, z, w = row[58], row[59], row[60], row[61]
     s = 2.0 / (x * x + y * y + z * z + w * w)
-    rotation = np.array([
-        [1.0 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
-        [s * (x * y + z * w), 1.0 - s * (x * x + z * z), s * (y * z - x * w)],
-        [s * (x * z - y * w), s * (y * z + x * w), 1.0 - s * (x * x + y * y)],
-    ])
-    omega = row[37:40]
-    alpha = (row[37:40] - previous[37:40]) * physics_hz
-    acceleration = (row[34:37] - previous[34:37]) * physics_hz
+    r = np.empty((3, 3))
+    r[0, 0], r[0, 1], r[0, 2] = 1.0 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)
+    r[1, 0], r[1, 1], r[1, 2] = s * (x * y + z * w), 1.0 - s * (x * x + z * z), s * (y * z - x * w)
+    r[2, 0], r[2, 1], r[2, 2] = s * (x * z - y * w), s * (y * z + x * w), 1.0 - s * (x * x + y * y)
+    omega = np.empty(3)
+    alpha = np.empty(3)
+    acceleration = np.empty(3)
+    centre = np.empty(3)
+    tool_centre = np.empty(3)
+    pivot = np.empty(3)
+    for a in range(3):
+        omega[a] = row[37 + a]
+        alpha[a] = (row[37 + a] - previous[37 + a]) * physics_hz
+        acceleration[a] = (row[34 + a] - previous[34 + a]) * physics_hz
+        centre[a] = r[a, 0] * model[1] + r[a, 1] * model[2] + r[a, 2] * model[3]
+        tool_centre[a] = r[a, 0] * points[0] + r[a, 1] * points[1] + r[a, 2] * points[2]
+        pivot[a] = r[a, 0] * points[3] + r[a, 1] * points[4] + r[a, 2] * points[5]
     mass = model[0]
-    centre = rotation @ model[1:4]
-    tensor = rotation @ model[4:13].reshape((3, 3)) @ rotation.T
-    tool_centre = rotation @ points[0:3]
-    pivot = rotation @ points[3:6]
+    # the inertia in the base frame, R I R^T, applied to alpha and omega
+    local_alpha = np.empty(3)
+    local_omega = np.empty(3)
+    for a in range(3):
+        local_alpha[a] = r[0, a] * alpha[0] + r[1, a] * alpha[1] + r[2, a] * alpha[2]
+        local_omega[a] = r[0, a] * omega[0] + r[1, a] * omega[1] + r[2, a] * omega[2]
+    inertia_alpha = np.empty(3)
+    inertia_omega = np.empty(3)
+    for a in range(3):
+        ia = io = 0.0
+        for b in range(3):
+            ia += model[4 + 3 * a + b] * local_alpha[b]
+            io += model[4 + 3 * a + b] * local_omega[b]
+        inertia_alpha[a], inertia_omega[a] = ia, io
     spin = _cross(omega, centre)
-    inertial = acceleration + _cross(alpha, centre) + _cross(omega, spin) - gravity
-    body_force = mass * inertial
-    body_moment = tensor @ alpha + _cross(omega, tensor @ omega) + _cross(
-        centre - tool_centre, body_force)
-    # the sensor's reading in the base frame, and with its errors
-    force_local, moment_local = row[24:27], row[27:30]
-    exact_force = rotation @ force_local
-    exact_moment = rotation @ moment_local
-    read_force = rotation @ (force_local + noise[:3] + bias[:3])
-    read_moment = rotation @ (moment_local + noise[3:] + bias[3:])
+    whirl = _cross(omega, spin)
+    turn = _cross(alpha, centre)
+    body_force = np.empty(3)
+    lever = np.empty(3)
+    offset = np.empty(3)
+    for a in range(3):
+        body_force[a] = mass * (acceleration[a] + turn[a] + whirl[a] - gravity[a])
+        lever[a] = tool_centre[a] - pivot[a]
+        offset[a] = centre[a] - tool_centre[a]
+    euler = np.empty(3)
+    for a in range(3):
+        euler[a] = (r[a, 0] * inertia_alpha[0] + r[a, 1] * inertia_alpha[1]
+                    + r[a, 2] * inertia_alpha[2])
+    gyroscopic_local = np.empty(3)
+    for a in range(3):
+        gyroscopic_local[a] = (r[a, 0] * inertia_omega[0] + r[a, 1] * inertia_omega[1]
+                               + r[a, 2] * inertia_omega[2])
+    gyroscopic = _cross(omega, gyroscopic_local)
+    carried = _cross(offset, body_force)
     theta, psi = row[22], row[23]
     ct, st, cp, sp = math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi)
-    lever = tool_centre - pivot
+    force = np.empty(3)
+    moment = np.empty(3)
     for case in range(2):
-        if case == 0:
-            force = body_force - read_force
-            moment = body_moment - read_moment
-        else:
-            force = body_force - exact_force
-            moment = body_moment - exact_moment
-        about_pivot = moment + _cross(lever, force)
+        for a in range(3):
+            read_force = row[24 + a]
+            read_moment = row[27 + a]
+            if case == 0:
+                read_force += noise[a] + bias[a]
+                read_moment += noise[3 + a] + bias[3 + a]
+            force[a] = read_force
+            moment[a] = read_moment
+        # the reading is in the tool frame: turn it to the base frame
+        for a in range(3):
+            base_force = r[a, 0] * force[0] + r[a, 1] * force[1] + r[a, 2] * force[2]
+            base_moment = r[a, 0] * moment[0] + r[a, 1] * moment[1] + r[a, 2] * moment[2]
+            offset[a] = body_force[a] - base_force  # F_d
+            spin[a] = euler[a] + gyroscopic[a] + carried[a] - base_moment  # M_d
+        arm = _cross(lever, offset)
+        m0, m1, m2 = spin[0] + arm[0], spin[1] + arm[1], spin[2] + arm[2]
         # E^T M: rows of E^T are [cp ct, sp ct, -st], [-sp, cp, 0], [0, 0, 1]
-        q1 = cp * ct * about_pivot[0] + sp * ct * about_pivot[1] - st * about_pivot[2]
-        q2 = -sp * about_pivot[0] + cp * about_pivot[1]
-        q3 = about_pivot[2]
+        q1 = cp * ct * m0 + sp * ct * m1 - st * m2
+        q2 = -sp * m0 + cp * m1
         if case == 0:
-            out[0:3] = force
-            out[3:6] = about_pivot
-            out[6], out[7], out[8] = q1, q2, q3
+            out[0], out[1], out[2] = offset[0], offset[1], offset[2]
+            out[3], out[4], out[5] = m0, m1, m2
+            out[6], out[7], out[8] = q1, q2, m2
         else:
-            noiseless[0], noiseless[1], noiseless[2] = q1, q2, q3
+            noiseless[0], noiseless[1], noiseless[2] = q1, q2, m2
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
