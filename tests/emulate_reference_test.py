@@ -1,9 +1,12 @@
 """Emulate mode's results equal the values stored before its per-step work was compiled.
 
 ``tests/data/emulate_reference.npz`` holds 1.5 s (every tenth step) of each bundled device
-scenario (and the scenario without a device), simulated by the pure-Python emulate loop
-of main at a0bf63f (with that commit's drive: the motor's exact step); where the physics
-is unchanged the compiled loop must give the same numbers to 1e-9. Regenerate (only after
+scenario (and the scenario without a device), first simulated by the pure-Python emulate
+loop of main at a0bf63f (with that commit's drive: the motor's exact step), regenerated
+for issue 14's deliberate changes of the physics (the devices' bodies on the tool, their
+loads in the drives' step, the constraint solver's residual threshold, emulation through
+the force/torque sensor, the wrist's weight, the devices' IMU errors); where the physics
+is unchanged the loop must give the same numbers to 1e-9. Regenerate (only after
 a deliberate change of the physics) by running ``python tests/emulate_reference_test.py``
 against the code whose results are the reference.
 """
