@@ -51,7 +51,9 @@ cases:
 
 
 def _damper(c: float) -> DeviceChoice:
-    return DeviceChoice("viscous-damper", {f"damping_{axis}_nms_per_rad": c for axis in AXES})
+    # weightless: the wrist model the cards are checked against has no device body
+    return DeviceChoice("viscous-damper", {**{f"damping_{axis}_nms_per_rad": c for axis in AXES},
+                                           "mass_kg": 0.0})
 
 
 def _wrist_ratio(axis: str, frequency_hz: float, damping: float) -> complex:
@@ -140,7 +142,8 @@ def test_score_cards_carry_the_documented_schema(cards) -> None:
         assert set(document["cases"][0]["tremor_reduction_db"]) == set(AXES)
         assert {"tremor_reduction_db", "voluntary_error_deg"} <= set(document["aggregate"])
         assert "positive = less tremor" in (folder / "scorecard.html").read_text()
-    assert cards["absorber"][0]["device"]["mass_kg"] == pytest.approx(0.05)  # its PyBullet body
+    # its PyBullet body and its 20 g housing
+    assert cards["absorber"][0]["device"]["mass_kg"] == pytest.approx(0.07)
 
 
 def test_a_stronger_damper_scores_more_db_and_matches_the_wrist_model(cards) -> None:
@@ -201,9 +204,11 @@ def test_compare_ranks_the_cards(cards, tmp_path: Path) -> None:
     assert dbs == sorted(dbs, reverse=True)
     ranked = [row["device"] for row in rows]
     assert ranked.index(f"viscous-damper damping_abad_nms_per_rad={STRONG} "
-                        f"damping_exfl_nms_per_rad={STRONG} damping_supr_nms_per_rad={STRONG}") \
+                        f"damping_exfl_nms_per_rad={STRONG} damping_supr_nms_per_rad={STRONG} "
+                        "mass_kg=0.0") \
         < ranked.index(f"viscous-damper damping_abad_nms_per_rad={WEAK} "
-                       f"damping_exfl_nms_per_rad={WEAK} damping_supr_nms_per_rad={WEAK}")
+                       f"damping_exfl_nms_per_rad={WEAK} damping_supr_nms_per_rad={WEAK} "
+                       "mass_kg=0.0")
     assert (tmp_path / "compare" / "figures" / "compare.png").stat().st_size > 1000
 
 
