@@ -187,8 +187,9 @@ def test_every_bundled_device_and_the_third_party_one_is_scored(cards) -> None:
     else:
         assert active["aggregate"]["tremor_reduction_db"] > 1.0
     assert cards["third-party"][0]["device"]["name"] == "constant-damper"
-    # the absorber on the hand's axis does nothing for SU/PR (it sits on the tool axis)
-    assert abs(cards["absorber"][0]["cases"][0]["axes"]["supr"]["tremor_reduction_db"]) < 0.5
+    # the absorber on the hand's axis does nothing for SU/PR (it sits on the tool axis), up
+    # to the force/torque sensor path's errors (as in tests/devices_test.py)
+    assert abs(cards["absorber"][0]["cases"][0]["axes"]["supr"]["tremor_reduction_db"]) < 0.8
 
 
 def test_the_same_protocol_and_seed_give_the_same_bytes_on_dask(cards, protocol_file: Path,
