@@ -112,6 +112,14 @@ def check_wearable(device: Device, where: str) -> None:
         raise ScenarioError(f"{where}: device {name!r} is mounted at {mount.tolist()} m; a "
                             f"wearable sits within {WEARABLE_MAX_MOUNT_DISTANCE_M:g} m of "
                             "the tool")
+    centre = getattr(device, "centre_of_mass", None)
+    if centre is not None:
+        centre = np.asarray(centre, dtype=float)
+        if centre.shape != (3,) or not np.all(np.isfinite(centre)) or \
+                np.linalg.norm(centre) > WEARABLE_MAX_MOUNT_DISTANCE_M:
+            raise ScenarioError(f"{where}: device {name!r} has its centre of mass at "
+                                f"{centre.tolist()} m; a wearable's lies within "
+                                f"{WEARABLE_MAX_MOUNT_DISTANCE_M:g} m of the tool")
 
 
 def check_wrench(wrench: np.ndarray) -> str | None:
@@ -119,7 +127,8 @@ def check_wrench(wrench: np.ndarray) -> str | None:
     ``WEARABLE_MAX_FORCE_N`` / ``WEARABLE_MAX_TORQUE_NM`` rule), or None if it is fine."""
     if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
         return f"a non-finite or malformed load {np.array2string(wrench, threshold=8)}"
-    force, torque = float(np.linalg.norm(wrench[:3])), float(np.linalg.norm(wrench[3:]))
+    fx, fy, fz, tx, ty, tz = wrench.tolist()  # floats: np.linalg.norm costs more per step
+    force, torque = math.sqrt(fx * fx + fy * fy + fz * fz), math.sqrt(tx * tx + ty * ty + tz * tz)
     if force > WEARABLE_MAX_FORCE_N or torque > WEARABLE_MAX_TORQUE_NM:
         return (f"a load of {force:.3g} N and {torque:.3g} N m, beyond a wearable's "
                 f"{WEARABLE_MAX_FORCE_N:g} N and {WEARABLE_MAX_TORQUE_NM:g} N m")
@@ -197,12 +206,17 @@ class Device(ABC):
         (3, 3) kg m^2 about the device's centre of mass, tool frame.
     mount_position
         (3,) m: where the device sits, in the tool (platform) frame.
+    centre_of_mass
+        (3,) m, tool frame: the centre of the rigidly carried mass; None (the default)
+        puts it at the mount. The mass, this centre and the inertia ride on the tool in
+        PyBullet in every mode (rig.payload).
     """
 
     name: str = "device"
     mass: float = 0.0
     inertia: np.ndarray = np.zeros((3, 3))
     mount_position: np.ndarray = np.zeros(3)
+    centre_of_mass: np.ndarray | None = None
 
     def attach(self, world: Any) -> None:  # noqa: B027 - optional for passive models
         """Called once when the device is mounted; may add PyBullet bodies to ``world``."""

@@ -12,6 +12,17 @@ returns, which is also pushed onto the simulated tool, and the spring and damper
 of bodies it adds), as generalized wrist torques about the pivot. The virtual wrist's
 motion q drives the platform through IK and the servos, every physics step.
 
+Gravity: the wrist also carries weight, tau_gravity(q), the hand's (``emulate.hand_*``)
+and the devices' rigid bodies' under the world's gravity; tau_tremor includes the hand's
+own along the input, so only a device's weight makes the wrist sag.
+
+Coupling (``emulate.coupling``). ``sensor`` (the default): the devices act only on the
+simulated bodies; tau_device is what an admittance controller makes of the simulated
+force/torque sensor at the tool mount, sampled with noise, bias and latency, less the
+modelled inertia and weight of the tool and the devices' rigid bodies (rig.force_sensor).
+``ideal``: tau_device is the devices' own wrench, fed straight in (a labelled reference).
+What the explicit loop cannot hold is refused before the first step (rig.emulate_limits).
+
 Added mass. The load enters the virtual wrist one step late (an explicit coupling),
 which goes unstable as a device's inertia approaches the hand's. The inertia a device
 carries rigidly (its mass and inertia about the pivot) is therefore moved into the
@@ -36,8 +47,13 @@ import numpy as np
 
 from rig import kinematics
 from rig.actuators import ServoDrive
+from rig.device_imu import DeviceImu, ImuSettings
 from rig.devices import Device, ToolState, check_wrench
+from rig.emulate_limits import check_rate_coupling, check_weight_holds
 from rig.errors import KinematicsError, PluginError, ScenarioError
+from rig.force_sensor import ForceSensor, ForceSensorSettings
+from rig.inertia import BodyInertia, tool_inertia
+from rig.payload import combine_bodies, device_body
 from rig.physics import RigState, RigWorld
 from rig.plugins import DEFAULT_STEP_TIMEOUT_S, guarded_call
 from rig.replay import ReplayCommand
@@ -90,9 +106,9 @@ def _rigid_axis_inertia(devices: Sequence[Device], pivot: np.ndarray) -> np.ndar
     """Inertia the devices add about each wrist axis at home (parallel-axis), kg m^2."""
     total = np.zeros(3)
     for device in devices:
-        arm = np.asarray(device.mount_position, dtype=float) - pivot
-        tensor = np.asarray(device.inertia, dtype=float) + device.mass * (
-            (arm @ arm) * np.eye(3) - np.outer(arm, arm))
+        body = device_body(device)
+        arm = body.centre - pivot
+        tensor = body.tensor + body.mass * ((arm @ arm) * np.eye(3) - np.outer(arm, arm))
         total += np.diag(tensor)
     return total
 
@@ -180,21 +196,52 @@ def _add_device_load(wrench, row, device, pivot, generalized, total, point):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _gravity_torques(angles, rotation, bodies, gravity, out):
+    """Generalized wrist torques (3,) of the weights of ``bodies`` (n, 4): [mass, centre
+    from the pivot in the tool frame], at wrist angles whose rotation is given: E^T of
+    the sum of (R r) x (m g). Compiled."""
+    mx = my = mz = 0.0
+    for b in range(bodies.shape[0]):
+        m = bodies[b, 0]
+        rx = rotation[0, 0] * bodies[b, 1] + rotation[0, 1] * bodies[b, 2] \
+            + rotation[0, 2] * bodies[b, 3]
+        ry = rotation[1, 0] * bodies[b, 1] + rotation[1, 1] * bodies[b, 2] \
+            + rotation[1, 2] * bodies[b, 3]
+        rz = rotation[2, 0] * bodies[b, 1] + rotation[2, 1] * bodies[b, 2] \
+            + rotation[2, 2] * bodies[b, 3]
+        mx += m * (ry * gravity[2] - rz * gravity[1])
+        my += m * (rz * gravity[0] - rx * gravity[2])
+        mz += m * (rx * gravity[1] - ry * gravity[0])
+    ct, st = math.cos(angles[1]), math.sin(angles[1])
+    cp, sp = math.cos(angles[2]), math.sin(angles[2])
+    out[0] = cp * ct * mx + sp * ct * my - st * mz
+    out[1] = -sp * mx + cp * my
+    out[2] = mz
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _wrist_setpoint(q, q_rate, tremor_torque, load, inertia, damping, stiffness, dt,
-                    pivot_height, legs, scalars, last_angles, last_rates, setpoint):
+                    pivot_height, legs, scalars, last_angles, last_rates, setpoint,
+                    weights, gravity):
     """Advance the virtual wrist one step and make the servo setpoint; compiled.
 
-    I q'' + B q' + K q = tau_tremor + tau_device (semi-implicit Euler), then the platform
-    pose of the wrist angles about the pivot and its inverse kinematics (paper eqs 1-15).
-    ``setpoint`` (3, 6) receives the previous step's angles, the rate toward the new ones
-    and its change; returns whether every leg is feasible.
+    I q'' + B q' + K q = tau_tremor + tau_device + tau_gravity(q) (semi-implicit Euler;
+    ``weights`` (n, 4) the hand and the devices' masses and centres about the pivot,
+    rig.emulate._gravity_torques), then the platform pose of the wrist angles about the
+    pivot and its inverse kinematics (paper eqs 1-15). ``setpoint`` (3, 6) receives the
+    previous step's angles, the rate toward the new ones and its change; returns whether
+    every leg is feasible.
     """
+    rotation = np.empty((3, 3))
+    weight = np.zeros(3)
+    if weights.shape[0]:
+        kinematics.rotation_matrix(q[0], q[1], q[2], rotation)
+        _gravity_torques(q, rotation, weights, gravity, weight)
     for a in range(3):
-        acceleration = (tremor_torque[a] + load[a] - damping[a] * q_rate[a]
+        acceleration = (tremor_torque[a] + load[a] + weight[a] - damping[a] * q_rate[a]
                         - stiffness[a] * q[a]) / inertia[a]
         q_rate[a] = q_rate[a] + dt * acceleration
         q[a] = q[a] + dt * q_rate[a]
-    rotation = np.empty((3, 3))
     kinematics.rotation_matrix(q[0], q[1], q[2], rotation)
     sines, cosines = np.empty(6), np.empty(6)
     faults = np.empty(6, dtype=np.uint8)
@@ -230,6 +277,10 @@ class _DeviceLoop:
                                  for d in self.devices]).reshape(-1, 3)
         self._row_size = _DEVICES_AT + 6 * len(self.devices)
         self._point = np.zeros(3)
+        self.imu: DeviceImu | None = None  # the devices' IMU errors (rig.device_imu)
+        self._imu_at = np.concatenate((np.arange(27, 30), *(
+            np.arange(_DEVICES_AT + 6 * d + 3, _DEVICES_AT + 6 * d + 6)
+            for d in range(len(self.devices))))).astype(np.int64)
 
     def peaks(self) -> dict[str, dict[str, float]]:
         """Each device's peak torque (N m) and power (W) over the run."""
@@ -244,6 +295,8 @@ class _DeviceLoop:
         _tool_readings(state.platform_pose, state.platform_twist, state.platform_acceleration,
                        self._last_rates, world.physics_hz, world.geometry.home_height,
                        self._mounts, world.gravity, row)
+        if self.imu is not None:
+            row[self._imu_at] = self.imu.read(row[self._imu_at])
         tool = self.tool
         tool.time = state.time
         tool.wrist_angles = row[_ANGLES]
@@ -310,11 +363,14 @@ def simulate_with_devices(
     scenario: Any,
     *,
     on_step: StepObserver | None = None,
+    report: dict[str, Any] | None = None,
 ) -> tuple[SimulationRecord, np.ndarray, dict[str, dict[str, float]]]:
     """Run replay with devices, or emulate mode (with or without devices).
 
     Returns the record, the devices' summed load per step, (N, 6): force (N) and moment
     about the wrist pivot (N m), base frame, and each device's peak torque and power.
+    In emulate mode ``report``, optional, receives what metrics.json records of the
+    coupling (rig.emulate._emulate_report).
     """
     pivot_height = scenario.replay.pivot_height_mm * 1e-3
     timeouts = [getattr(spec, "step_timeout_s", DEFAULT_STEP_TIMEOUT_S)
@@ -323,6 +379,8 @@ def simulate_with_devices(
         guarded_call(device.name, "attach()", device.attach, world, timeout_s=timeout)
     steps = command.t.size
     loop = _DeviceLoop(world, devices, pivot_height, steps, timeouts)
+    if devices:
+        loop.imu = DeviceImu(_imu_settings(scenario), len(devices), world.physics_hz, steps)
     trajectory = command.trajectory
     if scenario.mode != "emulate":
         record = simulate(world, drive, trajectory, on_step=on_step,
@@ -330,12 +388,22 @@ def simulate_with_devices(
         return record, loop.wrenches, loop.peaks()
 
     wrist = wrist_from_spec(scenario.wrist)
+    coupling = _coupling(scenario)
     inertia = wrist.inertia + _rigid_axis_inertia(devices, loop.pivot)
     dt = world.dt
     reference = command.reference
     rates_ref = np.gradient(reference, dt, axis=0)
     tremor_torque = (wrist.inertia * np.gradient(rates_ref, dt, axis=0)
                      + wrist.damping * rates_ref + wrist.stiffness * reference)
+    hand = _hand_weight(scenario)
+    weights = np.array([hand] + [_device_weight(device, loop.pivot) for device in devices]
+                       ).reshape(-1, 4)
+    if not np.any(world.gravity) or not np.any(weights[:, 0]):
+        weights = np.zeros((0, 4))
+    if weights.shape[0]:
+        # the patient's muscles hold the hand's own weight along the input motion: the
+        # tremor torque includes it, so that with no device the input is reproduced
+        tremor_torque -= _hand_gravity_along(reference, hand, world.gravity)
     geometry = world.geometry
     legs, scalars = kinematics.leg_constants(geometry)
     q = np.zeros(3)
@@ -343,16 +411,41 @@ def simulate_with_devices(
     last_angles = np.zeros(6)
     last_rates = np.zeros(6)
     damping, stiffness = wrist.damping, wrist.stiffness
+    gravity = world.gravity
+    sensor = None
+    delay_steps = 1  # the tool state is measured after the last step (the rig measured at
+    # the threshold of instability: 0.3-0.4 N m s of gyroscopic momentum against the 0.25
+    # this delay predicts, tests/emulate_limits_test.py)
+    if coupling["coupling"] == "sensor":
+        sensor = _force_sensor(world, devices, scenario, loop.pivot, steps, coupling)
+        delay_steps += sensor.every * sensor.settings.samples_of_latency() + sensor.every - 1
+    # what the numerics cannot hold is refused before the first step (rig.emulate_limits)
+    check_rate_coupling(devices, inertia, damping, stiffness, loop.pivot, dt, delay_steps,
+                        "emulate")
+    check_weight_holds(geometry, stiffness, weights[1:], gravity, pivot_height, "emulate")
+    error = np.zeros(3)  # sum of squared (sensed less applied) generalized device torques
+    applied_squares = np.zeros(3)
+    previous_load = np.zeros(3)
 
     def setpoint(k: int, state: RigState) -> np.ndarray:
         # the virtual wrist advances to the step's end; the drive takes the setpoint at the
         # step's start with its rate (rig.simulation), so it is given the wrist's previous
         # pose and the rate toward the new one
+        nonlocal previous_load
         load = loop.loads(k, state)
+        if sensor is not None:
+            sensed = sensor.read(k, state._row, state._previous)
+            if k % sensor.every == 0 and k > 0:
+                # the sample reflects the loads of the step just simulated
+                miss = sensor.noiseless - previous_load
+                error[:] += miss * miss
+                applied_squares[:] += previous_load * previous_load
+            previous_load = load
+            load = sensed
         made = np.empty((3, 6))
         if not _wrist_setpoint(q, q_rate, tremor_torque[k], load, inertia, damping,
                                stiffness, dt, pivot_height, legs, scalars, last_angles,
-                               last_rates, made):
+                               last_rates, made, weights, gravity):
             solution = kinematics.inverse(geometry, poses_about_pivot(q, pivot_height))
             leg = int(np.argmax(solution.faults[0] != 0))
             axis = AXES[int(np.argmax(np.abs(q)))]
@@ -363,4 +456,99 @@ def simulate_with_devices(
         return made
 
     record = simulate(world, drive, trajectory, on_step=on_step, setpoint_source=setpoint)
+    if report is not None:
+        report.update(_emulate_report(coupling, wrist, inertia, hand, weights, sensor,
+                                      error, applied_squares))
     return record, loop.wrenches, loop.peaks()
+
+
+def _imu_settings(scenario: Any) -> ImuSettings:
+    """The scenario's ``device_imu`` block (the defaults when it has none)."""
+    spec = getattr(scenario, "device_imu", None)
+    if spec is None:
+        return ImuSettings(seed=int(getattr(scenario, "seed", 0)))
+    return ImuSettings(math.radians(spec.gyro_noise_dps), spec.accel_noise_mps2,
+                       math.radians(spec.gyro_bias_range_dps), spec.accel_bias_range_mps2,
+                       spec.latency_s, int(getattr(scenario, "seed", 0)) + 1)
+
+
+def _coupling(scenario: Any) -> dict[str, Any]:
+    """The scenario's ``emulate`` block as plain values (defaults when it has none)."""
+    spec = getattr(scenario, "emulate", None)
+    if spec is None:
+        from rig.scenario import EmulateSpec
+
+        spec = EmulateSpec(coupling="ideal")
+    return spec.model_dump()
+
+
+def _hand_weight(scenario: Any) -> list[float]:
+    """The virtual hand as a point weight [mass, centre from the pivot (tool frame)]."""
+    values = _coupling(scenario)
+    return [values["hand_mass_kg"], 0.0, 0.0, values["hand_centre_mm"] * 1e-3]
+
+
+def _device_weight(device: Device, pivot: np.ndarray) -> list[float]:
+    body = device_body(device)
+    return [body.mass, *(body.centre - pivot).tolist()]
+
+
+def _hand_gravity_along(reference: np.ndarray, hand: list[float],
+                        gravity: np.ndarray) -> np.ndarray:
+    """The hand's generalized gravity torques (N, 3) along the wrist angles (N, 3)."""
+    rotations = kinematics.rotation_matrices(reference[:, 0], reference[:, 1],
+                                             reference[:, 2])
+    arm = rotations @ np.asarray(hand[1:])
+    moment = np.cross(arm, hand[0] * gravity)
+    ct, st = np.cos(reference[:, 1]), np.sin(reference[:, 1])
+    cp, sp = np.cos(reference[:, 2]), np.sin(reference[:, 2])
+    return np.stack([cp * ct * moment[:, 0] + sp * ct * moment[:, 1] - st * moment[:, 2],
+                     -sp * moment[:, 0] + cp * moment[:, 1], moment[:, 2]], axis=1)
+
+
+def _force_sensor(world: RigWorld, devices: Sequence[Device], scenario: Any,
+                  pivot: np.ndarray, steps: int, coupling: dict[str, Any]) -> ForceSensor:
+    """The force/torque sensor of the scenario, with its model of what it carries: the
+    tool (its mass scaled by ``tool_model_mass_scale``) and the devices' rigid bodies."""
+    spec = coupling["force_sensor"]
+
+    def axes(value: Any) -> list[float]:
+        return np.broadcast_to(np.asarray(value, dtype=float), (3,)).tolist()
+
+    settings = ForceSensorSettings(
+        rate_hz=spec["rate_hz"], latency_s=spec["latency_s"],
+        noise=tuple(axes(spec["force_noise_n"]) + axes(spec["torque_noise_nm"])),
+        bias=tuple(axes(spec["force_bias_n"]) + axes(spec["torque_bias_nm"])),
+        seed=int(getattr(scenario, "seed", 0)))
+    tool = tool_inertia(world.geometry)
+    scale = coupling["tool_model_mass_scale"]
+    tool = BodyInertia(tool.mass * scale, tool.centre, tool.tensor * scale)
+    model = combine_bodies([tool] + [device_body(device) for device in devices])
+    return ForceSensor(settings, world.physics_hz, model, tool_inertia(world.geometry).centre,
+                       pivot, world.gravity, steps)
+
+
+def _emulate_report(coupling: dict[str, Any], wrist: VirtualWrist, inertia: np.ndarray,
+                    hand: list[float], weights: np.ndarray, sensor: ForceSensor | None,
+                    error: np.ndarray, applied_squares: np.ndarray) -> dict[str, Any]:
+    """What metrics.json records of emulate mode: the coupling, the virtual wrist (its
+    own and its total inertia), the hand's weight, and for the sensor its settings and
+    the compensation's error (RMS of sensed less applied device torques, per axis)."""
+    report: dict[str, Any] = {
+        "coupling": coupling["coupling"],
+        "wrist": {"inertia_kgm2": wrist.inertia.tolist(),
+                  "inertia_with_devices_kgm2": inertia.tolist(),
+                  "damping_nms_per_rad": wrist.damping.tolist(),
+                  "stiffness_nm_per_rad": wrist.stiffness.tolist()},
+        "hand": {"mass_kg": hand[0], "centre_mm": 1e3 * hand[3],
+                 "weight_included": bool(weights.shape[0])},
+    }
+    if sensor is not None:
+        samples = max(1, sensor._sample - 1)
+        report["force_sensor"] = {**coupling["force_sensor"],
+                                  "tool_model_mass_scale": coupling["tool_model_mass_scale"]}
+        report["sensor_model_error_nm"] = dict(zip(AXES, np.sqrt(error / samples).tolist(),
+                                                   strict=True))
+        report["device_torque_rms_nm"] = dict(zip(
+            AXES, np.sqrt(applied_squares / samples).tolist(), strict=True))
+    return report

@@ -31,6 +31,7 @@ from rig.control import PidGains, bandwidth_pid, digital_pid
 from rig.digital_control import DigitalSettings
 from rig.errors import KinematicsError, PhysicsError, PluginError, ScenarioError
 from rig.geometry import PlatformGeometry
+from rig.payload import device_payload
 from rig.physics import RigWorld, WorldSettings
 from rig.plugins import make_device, plugin_manager, step_watchdog
 from rig.recording_input import recording_motion
@@ -391,7 +392,8 @@ def _simulate_run(
     scenario = context.scenario
     if progress is not None:
         progress(run, 0.0)
-    with RigWorld(context.geometry, context.world_settings) as world:
+    with RigWorld(context.geometry, context.world_settings,
+                  payload=device_payload(devices)) as world:
         drive = build_drive(scenario, world.dt)
         steps = command.t.size
         stride = context.output_stride
@@ -408,17 +410,21 @@ def _simulate_run(
         if devices or scenario.mode == "emulate":
             from rig.emulate import simulate_with_devices
 
+            emulate_figures: dict[str, Any] = {}
             with step_watchdog():
                 record, wrenches, device_figures = simulate_with_devices(
-                    world, drive, command, devices, scenario, on_step=on_step
+                    world, drive, command, devices, scenario, on_step=on_step,
+                    report=emulate_figures
                 )
         else:
             record = simulate(world, drive, command.trajectory, on_step=on_step)
-            wrenches, device_figures = None, {}
+            wrenches, device_figures, emulate_figures = None, {}, {}
         if progress is not None:
             progress(run, 1.0)
     result = _result(context, run, command, record, wrenches)
     result.metrics["drive"] = drive.describe()
+    if emulate_figures:
+        result.metrics["emulate"] = emulate_figures
     if devices:
         result.metrics["devices"] = device_figures
     return result

@@ -1,9 +1,12 @@
 """Emulate mode's results equal the values stored before its per-step work was compiled.
 
 ``tests/data/emulate_reference.npz`` holds 1.5 s (every tenth step) of each bundled device
-scenario (and the scenario without a device), simulated by the pure-Python emulate loop
-of main at a0bf63f (with that commit's drive: the motor's exact step); where the physics
-is unchanged the compiled loop must give the same numbers to 1e-9. Regenerate (only after
+scenario (and the scenario without a device), first simulated by the pure-Python emulate
+loop of main at a0bf63f (with that commit's drive: the motor's exact step), regenerated
+for issue 14's deliberate changes of the physics (the devices' bodies on the tool, their
+loads in the drives' step, the constraint solver's residual threshold, emulation through
+the force/torque sensor, the wrist's weight, the devices' IMU errors); where the physics
+is unchanged the loop must give the same numbers to 1e-9. Regenerate (only after
 a deliberate change of the physics) by running ``python tests/emulate_reference_test.py``
 against the code whose results are the reference.
 """
@@ -17,6 +20,7 @@ import pytest
 
 from rig.bundled import SCENARIOS_DIR
 from rig.emulate import simulate_with_devices
+from rig.payload import device_payload
 from rig.physics import RigWorld
 from rig.plugins import make_device, plugin_manager
 from rig.replay import replay_command
@@ -48,7 +52,7 @@ def emulate(name: str) -> dict[str, np.ndarray]:
     settings = build_world_settings(scenario)
     command = replay_command(geometry, build_input(scenario, folder), settings.physics_hz,
                              build_replay_settings(scenario), DURATION_S)
-    with RigWorld(geometry, settings) as world:
+    with RigWorld(geometry, settings, payload=device_payload(devices)) as world:
         record, wrenches, peaks = simulate_with_devices(
             world, build_drive(scenario, world.dt), command, devices, scenario)
     values = {field: getattr(record, field)[::STRIDE] for field in FIELDS}
