@@ -7,7 +7,8 @@ merged branch), store them from main's code, not this branch's: ``git archive ma
 plugins | tar -x -C DIR && ln -s plugins DIR/rig_plugins``, then run the module with
 ``--write`` with DIR first on ``sys.path`` and the editable install's finder removed from
 ``sys.meta_path`` (as benchmarks/long_run_memory.py does for ``--baseline``). Stored from
-main a14e7d9.
+branch issue-14 at 17b3f59 (main a14e7d9 plus the device-coupling issue, without this
+issue's recorder).
 """
 
 from __future__ import annotations
