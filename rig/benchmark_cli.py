@@ -132,8 +132,8 @@ def _tune_command(args: argparse.Namespace) -> int:
 
 
 def _engine_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--protocol", default="tremor-rig-bench-1",
-                        help="protocol name or file (default tremor-rig-bench-1)")
+    parser.add_argument("--protocol", default="tremor-rig-bench-2",
+                        help="protocol name or file (default tremor-rig-bench-2)")
     parser.add_argument("--seed", type=int, default=None, help="override the protocol's seed")
     parser.add_argument("--duration-s", type=float, default=None,
                         help="override every case's duration (a shorter, non-standard run)")
@@ -150,7 +150,7 @@ def _engine_arguments(parser: argparse.ArgumentParser) -> None:
 def add_commands(commands: Any) -> None:
     """Register ``benchmark``, ``compare`` and ``tune`` on the CLI's sub-parsers."""
     benchmark = commands.add_parser(
-        "benchmark", help="score devices on the standard protocol (tremor-rig-bench-1)")
+        "benchmark", help="score devices on the standard protocol (tremor-rig-bench-2)")
     benchmark.add_argument("devices", nargs="+", metavar="DEVICE",
                            help="name or name:key=value,key=value (a key with several values "
                                 "is a grid)")

@@ -107,9 +107,10 @@ def _exfl(card: dict[str, Any]) -> dict[str, Any]:
 
 def test_the_bundled_protocol_has_its_fixed_cases() -> None:
     protocol = load_protocol()
-    assert protocol.name == "tremor-rig-bench-1"
+    assert protocol.name == "tremor-rig-bench-2"
     names = [case.name for case in protocol.cases]
     assert {"pdkit-2458-left-updrs-1", "pdkit-2458-right-updrs-2", "paradigma-ppp-updrs-3",
+            "paradigma-ppp-updrs-4",
             "parkinson-rest-4-6hz", "reemergent-postural-5-7hz", "essential-6-10hz"} <= set(names)
     for case in protocol.cases:
         assert case.document["mode"] == "emulate" and case.voluntary_hz == 0.5
@@ -124,7 +125,7 @@ def test_a_bad_protocol_is_one_line(tmp_path: Path) -> None:
     path.write_text(PROTOCOL.replace("frequency_hz: 5", "frequency_hz: 50"))
     with pytest.raises(ScenarioError, match=r"bad.yaml: cases\[0\] \(rest-5hz\).*frequency_hz"):
         load_protocol(path)
-    with pytest.raises(ScenarioError, match=r"cannot read the protocol.*tremor-rig-bench-1"):
+    with pytest.raises(ScenarioError, match=r"cannot read the protocol.*tremor-rig-bench-2"):
         load_protocol("no-such-protocol")
 
 

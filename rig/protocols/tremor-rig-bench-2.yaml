@@ -1,8 +1,13 @@
-# tremor-rig-bench-1: the standard benchmark of a tremor-suppression device on the rig.
+# tremor-rig-bench-2: the standard benchmark of a tremor-suppression device on the rig.
 # Every case is an emulate-mode scenario (the rig behaves like a wrist, the default virtual
 # wrist of rig.emulate) on the paper's rig: the unsuppressed run once, then each device.
 # Paths are relative to this file. Changing anything here is a new protocol version.
-protocol: tremor-rig-bench-1
+# Version 2 (tremor-rig 2026-12-16) against version 1: severity_updrs sets the largest
+# tremor excursion, as the MDS-UPDRS rates the maximal amplitude (version 1 set the RMS of
+# a steady sinusoid, which drove the bursty recordings two to three times higher); the
+# devices' bodies ride on the rig and emulate mode reads them through the simulated
+# force/torque sensor (emulate.coupling: sensor); ParaDigMa at rating 4 is a case.
+protocol: tremor-rig-bench-2
 seed: 0
 scenario:                     # common to every case
   mode: emulate
@@ -14,10 +19,10 @@ scenario:                     # common to every case
 voluntary: {frequency_hz: 0.5, amplitude_deg: [5, 10, 20]}
 cases:
   # each bundled real recording's tremor band (3-12 Hz), scaled to MDS-UPDRS ratings
-  # (rig.severity). Rating 4 (>= 10 cm at the fingertip; 58 deg peak to peak, 21 deg RMS
-  # of wrist rotation at its centre and the default hand length) leaves the paper rig's
-  # workspace on every recording, and rating 3 does on the bursty phone recordings (EX/FL
-  # peaks of 36 and 22 deg within the 12 s), so those are not cases of this protocol.
+  # (rig.severity: the largest excursion at the fingertip). Ratings 3 and 4 of the bursty
+  # phone recordings are not cases: under the voluntary movement the unsuppressed virtual
+  # wrist drives the platform past the rig's 2 m/s speed guard (pdkit left at 3: 2.12 m/s
+  # at 1.6 s); they replay in replay mode (4 with 36 mm horns, docs/recordings.md).
   - name: pdkit-2458-left
     severities_updrs: [1, 2]
     input:
@@ -29,7 +34,7 @@ cases:
       recording: {path: ../data/pdkit_cloudupdrs/subject2458_rest_right_hand.csv, format: pdkit}
       transforms: [{bandpass_hz: [3, 12]}]
   - name: paradigma-ppp
-    severities_updrs: [1, 2, 3]
+    severities_updrs: [1, 2, 3, 4]
     input:
       recording: {path: ../data/paradigma_ppp/ppp_wrist_imu_300-360s.csv, format: paradigma}
       transforms: [{bandpass_hz: [3, 12]}]
