@@ -13,8 +13,12 @@ A stepper (``kind: stepper, model: NAME``) becomes a rig.stepper.StepperMotor fr
 holding torque, rated current, winding resistance, step angle, microstepping, rotor
 inertia and detent torque.
 
-Not in the catalogue yet: BLDC drives, continuous (thermal) ratings, and the backlash
-that some entries list (recorded, not modelled).
+A brushless motor (``kind: bldc, model: NAME``) becomes a rig.bldc.BLDCMotor from its
+terminal resistance and inductance, torque constant, pole pairs, rotor inertia, its
+driver's peak current and current-loop bandwidth, and its rated continuous torque.
+
+Not in the catalogue yet: continuous (thermal) ratings of the packaged servos, and the
+backlash that some entries list (recorded, not modelled).
 """
 
 from __future__ import annotations
@@ -28,12 +32,13 @@ from typing import Any
 import yaml
 
 from rig.actuators import DCMotor
+from rig.bldc import BLDCMotor
 from rig.digital_control import DigitalSettings
 from rig.errors import ScenarioError
 from rig.stepper import StepperMotor
 
-__all__ = ["CatalogueServo", "catalogue", "catalogue_servo", "catalogue_stepper", "servo_models",
-           "stepper_models"]
+__all__ = ["CatalogueServo", "bldc_models", "catalogue", "catalogue_bldc", "catalogue_servo",
+           "catalogue_stepper", "servo_models", "stepper_models"]
 
 _SERVO_FIELDS = ("supply_v", "stall_torque_nm", "no_load_speed_radps", "gear_ratio",
                  "reflected_inertia_kgm2", "electrical_time_constant_s", "control_hz",
@@ -146,3 +151,36 @@ def catalogue_stepper(name: str, where: str = "catalogue") -> tuple[StepperMotor
         viscous_damping=value["viscous_damping_nms_per_rad"], gear_ratio=value["gear_ratio"],
         inductance=value["inductance_h"])
     return motor, entry
+
+
+_BLDC_FIELDS = ("supply_v", "resistance_ohm", "inductance_h", "torque_constant_nm_per_a",
+                "pole_pairs", "rotor_inertia_kgm2", "rotor_damping_nms_per_rad",
+                "peak_current_a", "current_bandwidth_hz", "continuous_torque_nm",
+                "gear_ratio", "control_hz", "encoder_counts_per_rev")
+
+
+def bldc_models() -> list[str]:
+    """Names of the brushless motors, in catalogue order."""
+    return list(catalogue().get("bldc", {}))
+
+
+def catalogue_bldc(name: str, where: str = "catalogue") -> tuple[BLDCMotor, DigitalSettings, dict]:
+    """The brushless motor ``name``, its position loop's settings (seed 0, one sample of
+    delay) and its entry as written; ScenarioError naming the known models if none."""
+    motors = catalogue().get("bldc", {})
+    if name not in motors:
+        raise ScenarioError(f"{where}: no bldc model {name!r} in the catalogue; known: "
+                            f"{', '.join(motors)}")
+    entry = motors[name]
+    value = {field: float(entry[field]["value"]) for field in _BLDC_FIELDS}
+    motor = BLDCMotor(
+        resistance=value["resistance_ohm"], inductance=value["inductance_h"],
+        torque_constant=value["torque_constant_nm_per_a"], pole_pairs=int(value["pole_pairs"]),
+        rotor_inertia=value["rotor_inertia_kgm2"],
+        rotor_damping=value["rotor_damping_nms_per_rad"], supply_voltage=value["supply_v"],
+        peak_current=value["peak_current_a"],
+        current_bandwidth_hz=value["current_bandwidth_hz"],
+        continuous_torque=value["continuous_torque_nm"], gear_ratio=value["gear_ratio"])
+    settings = DigitalSettings(control_hz=value["control_hz"],
+                               encoder_counts_per_rev=int(value["encoder_counts_per_rev"]))
+    return motor, settings, entry

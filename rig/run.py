@@ -115,6 +115,10 @@ def build_world_settings(scenario: Scenario, gui: bool = False) -> WorldSettings
         from rig.actuator_catalogue import catalogue_stepper
 
         reflected = catalogue_stepper(scenario.rig.actuator.model)[0].reflected_inertia
+    if scenario.rig.actuator.kind == "bldc":
+        from rig.actuator_catalogue import catalogue_bldc
+
+        reflected = catalogue_bldc(scenario.rig.actuator.model)[0].reflected_inertia
     return WorldSettings(
         physics_hz=scenario.rig.physics_hz,
         gravity=gravity if isinstance(gravity, str) else tuple(gravity),
@@ -135,6 +139,8 @@ def build_drive(scenario: Scenario, dt: float) -> ServoDrive:
         from rig.stepper import StepperDrive
 
         return StepperDrive(dt, catalogue_stepper(spec.model)[0], spec.model)
+    if spec.kind == "bldc":
+        return _bldc_drive(scenario, dt)
     motor = build_motor(scenario)
     pid = spec.pid
     gains = PidGains(pid.kp, pid.ki, pid.kd, pid.derivative_filter_s)
@@ -170,6 +176,25 @@ def _catalogue_drive(scenario: Scenario, dt: float) -> ServoDrive:
     drive.kind = "servo"
     drive.model = servo.name
     return drive
+
+
+def _bldc_drive(scenario: Scenario, dt: float) -> ServoDrive:
+    """A catalogue brushless motor under its current loop and a digital position loop
+    decoupled through the inertia (rig.bldc); its PID's clamp is the acceleration the
+    peak current gives the heaviest mode at home, one encoder count may move it by 10 %."""
+    import dataclasses
+
+    from rig.actuator_catalogue import catalogue_bldc
+    from rig.bldc import BLDCDrive, position_loop_gains
+
+    motor, settings, _ = catalogue_bldc(scenario.rig.actuator.model)
+    settings = dataclasses.replace(settings, seed=scenario.seed)
+    heaviest = max(_home_inertia_modes(scenario, motor))
+    limit = motor.gear_ratio * motor.torque_constant * motor.peak_current / heaviest
+    tuning = position_loop_gains(motor.current_bandwidth, settings.control_hz,
+                                 settings.delay_samples, settings.encoder_counts_per_rev,
+                                 0.1 * limit)
+    return BLDCDrive(dt, motor, tuning, settings, limit, scenario.rig.actuator.model)
 
 
 def _home_inertia_modes(scenario: Scenario, motor: DCMotor) -> tuple[float, ...]:

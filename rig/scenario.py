@@ -153,10 +153,12 @@ class ActuatorSpec(_Strict):
     packaged servo of the actuator catalogue (rig.actuator_catalogue) under its own
     digital loop; its figures replace the motor, supply and controller keys.
     ``kind: stepper, model: NAME`` is a catalogue stepper under open-loop microstepping
-    (rig.stepper); its figures replace them too.
+    (rig.stepper); its figures replace them too. ``kind: bldc, model: NAME`` is a catalogue
+    brushless motor under its current loop and a digital position loop (rig.bldc); its
+    figures replace them as well.
     """
 
-    kind: Literal["dc_motor", "ideal", "servo", "stepper"] = "dc_motor"
+    kind: Literal["dc_motor", "ideal", "servo", "stepper", "bldc"] = "dc_motor"
     model: str | None = None
     supply_v: float = Field(12.0, gt=0)
     current_limit_a: float | None = Field(None, gt=0)
@@ -586,9 +588,20 @@ def parse_scenario(document: Any, source: str = "scenario") -> Scenario:
         if actuator.model is None:
             raise ScenarioError(f"{source}: rig.actuator.model is required for kind stepper")
         catalogue_stepper(actuator.model, f"{source}: rig.actuator.model")
+    elif actuator.kind == "bldc":
+        from rig.actuator_catalogue import catalogue_bldc
+
+        if actuator.model is None:
+            raise ScenarioError(f"{source}: rig.actuator.model is required for kind bldc")
+        control_hz = catalogue_bldc(actuator.model, f"{source}: rig.actuator.model")[1].control_hz
+        ratio = scenario.rig.physics_hz / control_hz
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ScenarioError(
+                f"{source}: rig.physics_hz must be a multiple of the {actuator.model}'s "
+                f"control rate ({control_hz:g} Hz), got {scenario.rig.physics_hz:g}")
     elif actuator.model is not None:
-        raise ScenarioError(f"{source}: rig.actuator.model is only for kind servo or "
-                            f"stepper, got kind {actuator.kind}")
+        raise ScenarioError(f"{source}: rig.actuator.model is only for kind servo, "
+                            f"stepper or bldc, got kind {actuator.kind}")
     if actuator.current_limit_a is not None and actuator.kind != "dc_motor":
         raise ScenarioError(f"{source}: rig.actuator.current_limit_a is only for kind "
                             f"dc_motor (a catalogue actuator has its own driver), got kind "

@@ -121,3 +121,42 @@ stepper:
     backlash_deg: {value: 0.09, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): backlash at standstill +/-0.09 deg (recorded, not modelled)"}
     mass_g: {value: 2850.0, source: "Beckhoff AS1000 manual, AS1060-xxxx technical data (infosys.beckhoff.com/content/1033/as1000_ba/1426858379.html): weight"}
     body_mm: {value: [86.0, 86.0, 98.0], source: "assumed: not taken from the manual"}
+
+# Brushless motors (rig.bldc): maxon's terminal (phase-to-phase) figures at the nominal
+# voltage, from maxon's catalogue pages as published on online.flippingbook.com
+# (view/1042987/321 for the 50 W motor, view/1042987/324 for the 70 W one).
+bldc:
+  EC45flat-50W-24V:
+    description: maxon EC 45 flat 50 W brushless flat motor, 24 V winding, direct drive under a field-oriented current loop
+    supply_v: {value: 24.0, source: "maxon EC 45 flat 50 W catalogue page (online.flippingbook.com/view/1042987/321), line 1: nominal voltage 24 V"}
+    resistance_ohm: {value: 0.942, source: "maxon EC 45 flat 50 W, 24 V, line 10: terminal resistance phase to phase 0.942 ohm"}
+    inductance_h: {value: 0.363e-3, source: "maxon EC 45 flat 50 W, 24 V, line 11: terminal inductance phase to phase 0.363 mH"}
+    torque_constant_nm_per_a: {value: 0.036, source: "maxon EC 45 flat 50 W, 24 V, line 12: torque constant 36 mNm/A"}
+    speed_constant_rpm_per_v: {value: 265.0, source: "maxon EC 45 flat 50 W, 24 V, line 13: speed constant 265 rpm/V (a check of the back-EMF constant)"}
+    stall_torque_nm: {value: 0.918, source: "maxon EC 45 flat 50 W, 24 V, line 7: stall torque 918 mNm (a check)"}
+    continuous_torque_nm: {value: 0.0911, source: "maxon EC 45 flat 50 W, 24 V, line 5: nominal torque (max. continuous torque) 91.1 mNm"}
+    rotor_inertia_kgm2: {value: 1.35e-5, source: "maxon EC 45 flat 50 W, 24 V, line 16: rotor inertia 135 g cm^2"}
+    rotor_damping_nms_per_rad: {value: 1.309e-5, source: "from maxon EC 45 flat 50 W, 24 V, lines 2-3: k_t x no-load current 238 mA / no-load speed 6250 rpm (iron and bearing losses taken as viscous)"}
+    pole_pairs: {value: 8, source: "assumed: 8, as recalled from the EC 45 flat pages' line 29 (cut off in the copy checked)"}
+    peak_current_a: {value: 20.0, source: "assumed: a 20 A peak driver (the motor's own stall current at 24 V is 26 A, line 8)"}
+    current_bandwidth_hz: {value: 2000.0, source: "assumed: a typical field-oriented driver's current loop, not taken from a datasheet"}
+    control_hz: {value: 1000.0, source: "assumed: the position loop's rate (must divide physics_hz)"}
+    encoder_counts_per_rev: {value: 4096, source: "assumed: a 1024-line quadrature encoder on the shaft"}
+    gear_ratio: {value: 1.0, source: "assumed: the horn directly on the shaft"}
+  EC45flat-70W-24V:
+    description: maxon EC 45 flat 70 W brushless flat motor, 24 V winding, direct drive under a field-oriented current loop
+    supply_v: {value: 24.0, source: "maxon EC 45 flat 70 W catalogue page, provisional data (online.flippingbook.com/view/1042987/324), line 1: nominal voltage 24 V"}
+    resistance_ohm: {value: 0.573, source: "maxon EC 45 flat 70 W, 24 V (provisional), line 10: terminal resistance phase to phase 0.573 ohm"}
+    inductance_h: {value: 0.301e-3, source: "maxon EC 45 flat 70 W, 24 V (provisional), line 11: terminal inductance phase to phase 0.301 mH"}
+    torque_constant_nm_per_a: {value: 0.0404, source: "maxon EC 45 flat 70 W, 24 V (provisional), line 12: torque constant 40.4 mNm/A"}
+    speed_constant_rpm_per_v: {value: 236.0, source: "maxon EC 45 flat 70 W, 24 V (provisional), line 13: speed constant 236 rpm/V (a check of the back-EMF constant)"}
+    stall_torque_nm: {value: 1.69, source: "maxon EC 45 flat 70 W, 24 V (provisional), line 7: stall torque 1690 mNm (a check)"}
+    continuous_torque_nm: {value: 0.134, source: "maxon EC 45 flat 70 W, 24 V (provisional), line 5: nominal torque (max. continuous torque) 134 mNm"}
+    rotor_inertia_kgm2: {value: 1.81e-5, source: "maxon EC 45 flat 70 W, 24 V (provisional), line 16: rotor inertia 181 g cm^2"}
+    rotor_damping_nms_per_rad: {value: 1.860e-5, source: "from maxon EC 45 flat 70 W, 24 V, lines 2-3: k_t x no-load current 270 mA / no-load speed 5600 rpm (iron and bearing losses taken as viscous)"}
+    pole_pairs: {value: 8, source: "assumed: 8, as recalled from the EC 45 flat pages' line 29 (cut off in the copy checked)"}
+    peak_current_a: {value: 20.0, source: "assumed: a 20 A peak driver (the motor's own stall current at 24 V is 42 A, line 8)"}
+    current_bandwidth_hz: {value: 2000.0, source: "assumed: a typical field-oriented driver's current loop, not taken from a datasheet"}
+    control_hz: {value: 1000.0, source: "assumed: the position loop's rate (must divide physics_hz)"}
+    encoder_counts_per_rev: {value: 4096, source: "assumed: a 1024-line quadrature encoder on the shaft"}
+    gear_ratio: {value: 1.0, source: "assumed: the horn directly on the shaft"}
