@@ -255,11 +255,23 @@ class CurrentStep:
 
 def current_step(motor: BLDCMotor, start_current: float, reference: float,
                  horn_speed: float, dt: float) -> CurrentStep:
-    """The current loop over ``dt`` at constant horn speed, exact (module docstring)."""
+    """The current loop over ``dt`` at constant horn speed (module docstring): exact for
+    each mode and switching instant; the d-axis voltage that narrows the limit is taken
+    at the step's start current, then, if the limit acted, at the mean of the start and
+    that first end current (second order in the step's change of current)."""
+    step = _current_step(motor, start_current, reference, horn_speed, dt, start_current)
+    if step.limited_time > 0.0 and horn_speed != 0.0:
+        midpoint = 0.5 * (start_current + step.end_current)
+        step = _current_step(motor, start_current, reference, horn_speed, dt, midpoint)
+    return step
+
+
+def _current_step(motor: BLDCMotor, start_current: float, reference: float,
+                  horn_speed: float, dt: float, d_axis_current: float) -> CurrentStep:
     r, inductance, wc = motor.resistance, motor.inductance, motor.current_bandwidth
     rotor_speed = motor.gear_ratio * horn_speed
     back_emf = motor.back_emf_constant * rotor_speed
-    d_axis = motor.pole_pairs * rotor_speed * inductance * start_current
+    d_axis = motor.pole_pairs * rotor_speed * inductance * d_axis_current
     limit = math.sqrt(max(0.0, motor.supply_voltage**2 - d_axis**2))
     # the law's voltage is linear in the current: u(i) = slope i + offset
     slope = r - inductance * wc
@@ -277,10 +289,11 @@ def current_step(motor: BLDCMotor, start_current: float, reference: float,
             mode = 1
         elif law < -limit - tolerance:
             mode = -1
-        elif abs(law) >= limit - tolerance:
+        elif abs(law) >= limit - tolerance:  # on a bound: the law's drift decides
             drift = slope * (reference - current)  # du/dt / w_c under the law
-            if drift * law > 0.0:
-                mode = 1 if law > 0.0 else -1
+            side = (1 if law > 0.0 else -1) if abs(law) > tolerance else (1 if drift > 0 else -1)
+            if drift * side > 0.0:
+                mode = side
         if mode == 0:
             target, rate = reference, wc
             bounds = (limit, -limit)
