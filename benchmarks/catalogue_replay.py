@@ -6,10 +6,12 @@ The scenario is rig/scenarios/paper_pdkit_2458_left.yaml (subject 2458, left han
 paper's experiment), run in the simulated rig once per actuator: the paper's DC motor
 under its continuous PID and under the tuned digital PID at 1 kHz, then each packaged
 servo of the catalogue (kind: servo, model: NAME) under its own digital loop, then each
-stepper (kind: stepper, model: NAME) under open-loop microstepping. Printed per
+stepper (kind: stepper, model: NAME) under open-loop microstepping, then each brushless
+motor (kind: bldc, model: NAME) under its current loop and digital position loop. Printed per
 actuator: the worst Pearson r and RMS error over the observable axes (after the settle
 time), the peak and RMS servo torque, the share of servo-steps at the supply (for a
-stepper: below its rated current), and the full steps lost (steppers).
+stepper: below its rated current; for a BLDC: at the voltage limit or the peak current),
+and the full steps lost (steppers).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import math
 import tempfile
 from pathlib import Path
 
-from rig.actuator_catalogue import servo_models, stepper_models
+from rig.actuator_catalogue import bldc_models, servo_models, stepper_models
 from rig.bundled import SCENARIOS_DIR
 from rig.run import run_scenario
 from rig.scenario import load_scenario, parse_scenario
@@ -32,6 +34,7 @@ def variants() -> list[tuple[str, dict]]:
     rows += [(f"{name} (servo)", {"kind": "servo", "model": name}) for name in servo_models()]
     rows += [(f"{name} (stepper)", {"kind": "stepper", "model": name})
              for name in stepper_models()]
+    rows += [(f"{name} (bldc)", {"kind": "bldc", "model": name}) for name in bldc_models()]
     return rows
 
 

@@ -263,7 +263,9 @@ def _devices_command(args: argparse.Namespace) -> int:
 
 def _actuators_command(args: argparse.Namespace) -> int:
     from rig.actuator_catalogue import (
+        bldc_models,
         catalogue,
+        catalogue_bldc,
         catalogue_servo,
         catalogue_stepper,
         servo_models,
@@ -297,6 +299,18 @@ def _actuators_command(args: argparse.Namespace) -> int:
               f"{stepper.rotor_inertia:.3g} kg m^2; pull-out falls above "
               f"{stepper.corner_speed:.3g} rad/s at {stepper.supply_voltage:g} V; "
               f"{assumed} of {figures} figures assumed")
+    for name in bldc_models():
+        motor, loop, entry = catalogue_bldc(name)
+        assumed = sum(str(figure["source"]).startswith("assumed") for figure in entry.values()
+                      if isinstance(figure, dict))
+        figures = sum(isinstance(figure, dict) for figure in entry.values())
+        print(f"{name}  (kind bldc, model {name})  {entry['description']}")
+        print(f"    R {motor.resistance:.3g} ohm, L {1e3 * motor.inductance:.3g} mH, k_t "
+              f"{motor.torque_constant:.3g} N m/A (k_e {motor.back_emf_constant:.3g} V s/rad), "
+              f"{motor.pole_pairs} pole pairs; peak {motor.peak_torque:.3g} N m at "
+              f"{motor.peak_current:g} A, continuous {motor.continuous_horn_torque:.3g} N m; "
+              f"current loop {motor.current_bandwidth_hz:g} Hz at {motor.supply_voltage:g} V, "
+              f"position loop {loop.control_hz:g} Hz; {assumed} of {figures} figures assumed")
     return EXIT_OK
 
 

@@ -8,7 +8,10 @@ quasi-static motor line |tau| <= T_s (1 - |w| / w_0) (a conservative first-quadr
 reading: braking torque is not credited), and a continuous rating for the RMS torque.
 A stepper's envelope is its holding torque up to the speed where the chopper can no
 longer hold the rated current, then the line down to zero (rig.stepper), and its
-continuous rating the holding torque (the rated current is a continuous one).
+continuous rating the holding torque (the rated current is a continuous one). A
+brushless motor's envelope is its driver's peak-current torque up to the speed where the
+supply can no longer push that current, then its line (rig.bldc), and its continuous
+rating the datasheet's nominal (thermal) torque.
 An actuator passes when every demand point lies under its line and the RMS torque
 under its rating; the margins are the smallest share of the envelope (and of the rating)
 left over. The smallest passing actuator is the one with the least stall torque.
@@ -30,6 +33,8 @@ import numpy as np
 
 from rig.actuator_catalogue import (
     CatalogueServo,
+    bldc_models,
+    catalogue_bldc,
     catalogue_servo,
     catalogue_stepper,
     servo_models,
@@ -127,6 +132,10 @@ def _actuators() -> list[tuple[str, float, float, float, float | None]]:
         # the rated current is the continuous one: the holding torque is its rating
         rows.append((name, stepper.holding_torque, stepper.no_load_speed,
                      stepper.corner_speed, stepper.holding_torque))
+    for name in bldc_models():
+        motor = catalogue_bldc(name)[0]
+        rows.append((name, motor.peak_torque, motor.no_load_speed, motor.corner_speed,
+                     motor.continuous_horn_torque))
     return rows
 
 

@@ -7,7 +7,14 @@ import json
 import numpy as np
 import pytest
 
-from rig.actuator_catalogue import catalogue_servo, catalogue_stepper, servo_models, stepper_models
+from rig.actuator_catalogue import (
+    bldc_models,
+    catalogue_bldc,
+    catalogue_servo,
+    catalogue_stepper,
+    servo_models,
+    stepper_models,
+)
 from rig.errors import ScenarioError
 from rig.scenario import parse_scenario
 from rig.sizing import CONTINUOUS_SHARE, size_scenarios
@@ -43,6 +50,10 @@ def test_sizing_report_against_an_independent_envelope_check(tmp_path) -> None:
                 stepper = catalogue_stepper(row["actuator"])[0]
                 stall, no_load = stepper.holding_torque, stepper.no_load_speed
                 rating = stepper.holding_torque
+            elif row["actuator"] in bldc_models():  # rated at its nominal torque
+                motor = catalogue_bldc(row["actuator"])[0]
+                stall, no_load = motor.peak_torque, motor.no_load_speed
+                rating = motor.continuous_horn_torque
             else:
                 servo = catalogue_servo(row["actuator"])
                 stall, no_load = servo.stall_torque, servo.no_load_speed
@@ -57,7 +68,7 @@ def test_sizing_report_against_an_independent_envelope_check(tmp_path) -> None:
         if passing:
             smallest = min(passing, key=lambda r: r["stall_torque_nm"])["actuator"]
             assert result["smallest_passing"] == smallest
-    assert verdicts == 2 * (len(servo_models()) + len(stepper_models()))
+    assert verdicts == 2 * (len(servo_models()) + len(stepper_models()) + len(bldc_models()))
     assert json.loads((out / "sizing.json").read_text()) == json.loads(json.dumps(report))
     assert (out / "figures" / "sine-6_demand.png").stat().st_size > 0
     assert "| XM430-W350 |" in (out / "sizing.md").read_text()
