@@ -341,6 +341,10 @@ def _rig(context: RunContext, results: dict[str, RunResult]) -> list[str]:
                       f"L {motor.inductance_h:g} H, k<sub>t</sub> "
                       f"{motor.torque_constant_nm_per_a:g} N m/A, gear {motor.gear_ratio:g}:1"],
         ]
+    elif actuator.kind == "bldc":
+        rows += [["controller", _controller_text(results)
+                  + " (position loop decoupled through the rig's inertia, with feed-forward)"],
+                 ["motor", html.escape(f"brushless, catalogue model {actuator.model}")]]
     parts = ["<h2>The rig</h2>", _table([[name, value] for name, value in rows],
                                          ["setting", "value"])]
     if scenario.mode == "emulate":

@@ -150,9 +150,11 @@ def test_a_bldc_replays_a_tremor_in_the_rig(tmp_path) -> None:
         "rig": {"actuator": {"kind": "bldc", "model": "EC45flat-50W-24V"}},
         "input": {"synthetic": {"frequency_hz": 5, "amplitude_deg": [3, 3, 3],
                                 "duration_s": 2.5, "rate_hz": 200}},
-        "outputs": {"figures": False, "rerun": "off"},
+        "outputs": {"figures": True, "rerun": "off"},
     })
     run = run_scenario(scenario, tmp_path, tmp_path / "out")["runs"]["unsuppressed"]
+    report = (tmp_path / "out" / "report.html").read_text()
+    assert "digital controller at 1000 Hz" in report and "EC45flat-50W-24V" in report
     drive = run["drive"]
     assert (drive["kind"], drive["controller"], drive["model"]) == (
         "bldc", "digital", "EC45flat-50W-24V")
