@@ -142,6 +142,11 @@ def test_a_bldc_scenario_needs_a_known_model() -> None:
         parse_scenario({**base, "rig": {"actuator": {"kind": "bldc"}}})
     with pytest.raises(ScenarioError, match="no bldc model 'EC99'"):
         parse_scenario({**base, "rig": {"actuator": {"kind": "bldc", "model": "EC99"}}})
+    model = {"kind": "bldc", "model": "EC45flat-50W-24V"}
+    with pytest.raises(ScenarioError, match="current_limit_a is only for kind dc_motor"):
+        parse_scenario({**base, "rig": {"actuator": {**model, "current_limit_a": 2.0}}})
+    with pytest.raises(ScenarioError, match="multiple of the EC45flat-50W-24V's control rate"):
+        parse_scenario({**base, "rig": {"physics_hz": 1500, "actuator": model}})
 
 
 def test_a_bldc_replays_a_tremor_in_the_rig(tmp_path) -> None:
