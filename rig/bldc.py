@@ -51,6 +51,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 
 from rig.actuators import DriveTelemetry, ServoDrive
@@ -259,24 +260,42 @@ def current_step(motor: BLDCMotor, start_current: float, reference: float,
     each mode and switching instant; the d-axis voltage that narrows the limit is taken
     at the step's start current, then, if the limit acted, at the mean of the start and
     that first end current (second order in the step's change of current)."""
-    step = _current_step(motor, start_current, reference, horn_speed, dt, start_current)
-    if step.limited_time > 0.0 and horn_speed != 0.0:
-        midpoint = 0.5 * (start_current + step.end_current)
-        step = _current_step(motor, start_current, reference, horn_speed, dt, midpoint)
+    return CurrentStep(*_current_step(*_figures(motor), start_current, reference,
+                                      horn_speed, dt))
+
+
+def _figures(motor: BLDCMotor) -> tuple[float, ...]:
+    """(R, L, w_c, k_e n, p n, V_s): what the compiled step needs of the motor."""
+    return (motor.resistance, motor.inductance, motor.current_bandwidth,
+            motor.back_emf_constant * motor.gear_ratio, motor.pole_pairs * motor.gear_ratio,
+            motor.supply_voltage)
+
+
+@numba.njit(cache=True)
+def _current_step(r, inductance, wc, emf_per_rate, poles_per_rate, supply, start_current,
+                  reference, horn_speed, dt):
+    """:func:`current_step`, compiled: (end current, mean current, mean voltage, time at
+    the limit)."""
+    step = _current_phases(r, inductance, wc, emf_per_rate, poles_per_rate, supply,
+                           start_current, reference, horn_speed, dt, start_current)
+    if step[3] > 0.0 and horn_speed != 0.0:
+        midpoint = 0.5 * (start_current + step[0])
+        step = _current_phases(r, inductance, wc, emf_per_rate, poles_per_rate, supply,
+                               start_current, reference, horn_speed, dt, midpoint)
     return step
 
 
-def _current_step(motor: BLDCMotor, start_current: float, reference: float,
-                  horn_speed: float, dt: float, d_axis_current: float) -> CurrentStep:
-    r, inductance, wc = motor.resistance, motor.inductance, motor.current_bandwidth
-    rotor_speed = motor.gear_ratio * horn_speed
-    back_emf = motor.back_emf_constant * rotor_speed
-    d_axis = motor.pole_pairs * rotor_speed * inductance * d_axis_current
-    limit = math.sqrt(max(0.0, motor.supply_voltage**2 - d_axis**2))
+@numba.njit(cache=True)
+def _current_phases(r, inductance, wc, emf_per_rate, poles_per_rate, supply, start_current,
+                    reference, horn_speed, dt, d_axis_current):
+    """The step's phases, each the law or the limit, solved in closed form."""
+    back_emf = emf_per_rate * horn_speed
+    d_axis = poles_per_rate * horn_speed * inductance * d_axis_current
+    limit = math.sqrt(max(0.0, supply * supply - d_axis * d_axis))
     # the law's voltage is linear in the current: u(i) = slope i + offset
     slope = r - inductance * wc
     offset = inductance * wc * reference + back_emf
-    tolerance = 1e-12 * motor.supply_voltage
+    tolerance = 1e-12 * supply
     current, elapsed = start_current, 0.0
     charge = flux = limited = 0.0
     for phase in range(MAX_PHASES):
@@ -291,21 +310,20 @@ def _current_step(motor: BLDCMotor, start_current: float, reference: float,
             mode = -1
         elif abs(law) >= limit - tolerance:  # on a bound: the law's drift decides
             drift = slope * (reference - current)  # du/dt / w_c under the law
-            side = (1 if law > 0.0 else -1) if abs(law) > tolerance else (1 if drift > 0 else -1)
+            leaning = law if abs(law) > tolerance else drift
+            side = 1 if leaning > 0.0 else -1
             if drift * side > 0.0:
                 mode = side
         if mode == 0:
             target, rate = reference, wc
-            bounds = (limit, -limit)
+            first, second = limit, -limit
         else:
-            voltage = mode * limit
-            target, rate = (voltage - back_emf) / r, r / inductance
-            bounds = (voltage,)
+            target, rate = (mode * limit - back_emf) / r, r / inductance
+            first = second = mode * limit
         duration = remaining
         if phase < MAX_PHASES - 1 and slope != 0.0 and current != target:
-            for bound in bounds:
-                switch = (bound - offset) / slope
-                share = (switch - target) / (current - target)
+            for bound in (first, second):
+                share = ((bound - offset) / slope - target) / (current - target)
                 if 0.0 < share < 1.0:
                     duration = min(duration, -math.log(share) / rate)
         decay = math.exp(-rate * duration)
@@ -318,7 +336,7 @@ def _current_step(motor: BLDCMotor, start_current: float, reference: float,
             limited += duration
         current = target + (current - target) * decay
         elapsed += duration
-    return CurrentStep(current, charge / dt, flux / dt, limited)
+    return current, charge / dt, flux / dt, limited
 
 
 class BLDCDrive(ServoDrive):
@@ -334,6 +352,7 @@ class BLDCDrive(ServoDrive):
                  model: str | None = None) -> None:
         super().__init__(dt)
         self.motor = motor
+        self._figures = _figures(motor)
         self.model = model
         self.tuning = tuning
         self.settings = settings
@@ -364,12 +383,9 @@ class BLDCDrive(ServoDrive):
             self._reference = np.clip(reference, -motor.peak_current, motor.peak_current)
         self.steps += 1
         row = np.empty(24)
-        for servo in range(6):
-            step = current_step(motor, float(self._current[servo]),
-                                float(self._reference[servo]), float(rates[servo]), self.dt)
-            self._current[servo] = step.end_current
-            row[6 + servo], row[12 + servo] = step.mean_voltage, step.mean_current
-            self.limited_steps[servo] += (step.limited_time > 0.0) or bool(self._at_peak[servo])
+        limited = _six_current_steps(*self._figures, self._current, self._reference, rates,
+                                     self.dt, row)
+        self.limited_steps += limited | self._at_peak
         self.peak_current_steps += int(self._at_peak.sum())
         row[:6] = n * (motor.torque_constant * row[12:18] - motor.rotor_damping * n * rates)
         row[18:] = row[6:12] * row[12:18]
@@ -391,3 +407,19 @@ class BLDCDrive(ServoDrive):
                 "acceleration_limit_radps2": self.acceleration_limit,
                 "peak_current_share": float(self.peak_current_steps / max(1, 6 * self.steps)),
                 **self.motor.describe()}
+
+
+@numba.njit(cache=True)
+def _six_current_steps(r, inductance, wc, emf_per_rate, poles_per_rate, supply, current,
+                       reference, rates, dt, row):
+    """The six servos' current steps: ``current`` (6,) advanced in place, the mean voltage
+    and current written to row[6:12] and row[12:18]; whether each met the limit."""
+    limited = np.zeros(6, dtype=np.bool_)
+    for servo in range(6):
+        end, mean_current, mean_voltage, at_limit = _current_step(
+            r, inductance, wc, emf_per_rate, poles_per_rate, supply, current[servo],
+            reference[servo], rates[servo], dt)
+        current[servo] = end
+        row[6 + servo], row[12 + servo] = mean_voltage, mean_current
+        limited[servo] = at_limit > 0.0
+    return limited
