@@ -55,7 +55,7 @@ import numba
 import numpy as np
 
 from rig.actuators import DriveTelemetry, ServoDrive
-from rig.control import PidGains, bandwidth_pid, sampled_pid_transfer_function
+from rig.control import PidGains, bandwidth_pid, refine_highest, sampled_pid_transfer_function
 from rig.digital_control import DigitalSettings, SampledPid
 
 __all__ = ["BLDCDrive", "BLDCMotor", "CurrentStep", "PositionLoopTuning", "current_step",
@@ -230,17 +230,7 @@ def position_loop_gains(current_bandwidth: float, control_hz: float, delay_sampl
         raise ValueError(f"bldc: no position-loop gains meet {phase_margin_deg:g} deg and "
                          f"{gain_margin_db:g} dB at {control_hz:g} Hz")
     last = working[-1]
-    best = found[last]
-    low = math.log(grid[last])
-    high = math.log(grid[last + 1]) if last + 1 < grid.size else low
-    for _ in range(6 if high > low else 0):
-        middle = 0.5 * (low + high)
-        tuning = tuned(math.exp(middle))
-        if tuning is None:
-            high = middle
-        else:
-            best, low = tuning, middle
-    return best
+    return refine_highest(tuned, grid, last, found[last], iterations=6)
 
 
 @dataclass(frozen=True)

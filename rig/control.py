@@ -22,12 +22,15 @@ from __future__ import annotations
 import functools
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
 from rig.electromechanics import ArmatureParameters
+
+T = TypeVar("T")
 
 if TYPE_CHECKING:  # python-control (which imports matplotlib) is imported where it is used
     import control
@@ -303,9 +306,17 @@ def digital_pid(
         if found is None:
             break
         start, best = start + 1, found
-    low = math.log(grid[start])
-    high = math.log(grid[start + 1]) if start + 1 < grid.size else low
-    for _ in range(7 if high > low else 0):
+    return refine_highest(tuned, grid, start, best, iterations=7)
+
+
+def refine_highest(tuned: Callable[[float], T | None], grid: np.ndarray, index: int, best: T,
+                   iterations: int) -> T:
+    """Bisect in log frequency between ``grid[index]``, whose tuning ``best`` works, and
+    the next grid point for the highest frequency whose ``tuned(f)`` is not None;
+    ``iterations`` halvings (none past the grid's end). Returns the best tuning found."""
+    low = math.log(grid[index])
+    high = math.log(grid[index + 1]) if index + 1 < grid.size else low
+    for _ in range(iterations if high > low else 0):
         middle = 0.5 * (low + high)
         found = tuned(math.exp(middle))
         if found is None:
