@@ -19,8 +19,10 @@ left over. The smallest passing actuator is the one with the least stall torque.
 Idealized: no continuous rating is published for the packaged servos except ROBOTIS's
 note (e-Manual, XL-320 specifications) that stable motion needs loads of at most a fifth
 of the stall torque, which is used for all of them (an assumption for the hobby servos
-and the paper's motor); devices' masses are not added
-(the scenarios' devices are not attached for sizing yet).
+and the paper's motor). The scenario's devices ride on the tool as their rigid bodies
+(rig.payload), so their mass and inertia load the servos; their own forces (a damper's
+torque, an orthosis's drive) are not applied: sizing is for carrying the device along
+the motion, and the device's loads depend on the wrist they act on (emulate mode).
 """
 
 from __future__ import annotations
@@ -59,6 +61,7 @@ class ServoDemand:
     peak_speed: np.ndarray
     torques: np.ndarray
     speeds: np.ndarray
+    device_mass_kg: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -76,7 +79,9 @@ class SizingVerdict:
 
 def demand_of(scenario, folder: Path, source: str = "scenario") -> ServoDemand:
     """Run ``scenario`` in the rig with the ideal drive and measure each servo's demand."""
+    from rig.payload import device_payload
     from rig.physics import RigWorld
+    from rig.plugins import make_device, plugin_manager
     from rig.replay import replay_command
     from rig.run import build_geometry, build_input, build_replay_settings, build_world_settings
     from rig.simulation import simulate
@@ -89,13 +94,17 @@ def demand_of(scenario, folder: Path, source: str = "scenario") -> ServoDemand:
     motion = build_input(ideal, folder, source)
     command = replay_command(geometry, motion, settings.physics_hz,
                              build_replay_settings(ideal), ideal.duration_s)
-    with RigWorld(geometry, settings) as world:
+    manager = plugin_manager()
+    payload = device_payload([
+        make_device(manager, spec.plugin, spec.params, f"{source}: devices[{i}]")
+        for i, spec in enumerate(scenario.devices)])
+    with RigWorld(geometry, settings, payload=payload) as world:
         record = simulate(world, IdealDrive(world.dt), command.trajectory)
     after = record.t >= ideal.replay.settle_s
     torques, speeds = record.servo_torques[after], record.servo_rates[after]
     return ServoDemand(ideal.name, np.abs(torques).max(axis=0),
                        np.sqrt(np.mean(torques**2, axis=0)), np.abs(speeds).max(axis=0),
-                       torques, speeds)
+                       torques, speeds, 0.0 if payload is None else payload.mass)
 
 
 def _envelope(stall_torque: float, no_load_speed: float, speeds: np.ndarray,
@@ -161,13 +170,15 @@ def size_scenarios(scenarios: list[tuple[object, Path, str]], out_dir: Path,
                 "peak_torque_nm": demand.peak_torque.tolist(),
                 "rms_torque_nm": demand.rms_torque.tolist(),
                 "peak_speed_radps": demand.peak_speed.tolist(),
+                "device_mass_kg": demand.device_mass_kg,
                 "actuators": [asdict(v) for v in verdicts],
                 "smallest_passing": passing[0].actuator if passing else None,
             }
             lines += [f"## {demand.scenario}", "",
                       f"Peak torque {demand.peak_torque.max():.3f} N m, RMS "
                       f"{demand.rms_torque.max():.3f} N m, peak speed "
-                      f"{demand.peak_speed.max():.2f} rad/s (worst servo). Smallest passing: "
+                      f"{demand.peak_speed.max():.2f} rad/s (worst servo), carrying "
+                      f"{demand.device_mass_kg:.3g} kg of devices. Smallest passing: "
                       f"{passing[0].actuator if passing else 'none'}.", "",
                       "| actuator | passes | envelope margin | continuous margin |",
                       "|---|---|---|---|"]

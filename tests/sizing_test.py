@@ -75,3 +75,31 @@ def test_sizing_report_against_an_independent_envelope_check(tmp_path) -> None:
     with pytest.raises(ScenarioError, match="already exists"):
         size_scenarios([(_scenario(2.0), tmp_path, "a")], out)
     assert np.isfinite(small["actuators"][0]["envelope_margin"])
+
+
+def test_the_demand_carries_the_scenarios_devices(tmp_path) -> None:
+    """A 0.3 kg damper on a nearly still rig (0.05 deg of tremor): PyBullet's holding
+    torques rise by the device's share of the statics, which rig.dynamics writes out by
+    virtual work (an independent model of the same weight), and the report names the mass."""
+    from rig.dynamics import static_servo_torques
+    from rig.inertia import BodyInertia
+    from rig.physics import gravity_vector
+    from rig.run import build_geometry, build_world_settings
+    from rig.sizing import demand_of
+
+    still = {"name": "still", "duration_s": 2.0,
+             "input": {"synthetic": {"frequency_hz": 5, "amplitude_deg": 0.05,
+                                     "duration_s": 2.0, "rate_hz": 200}},
+             "outputs": {"figures": False, "rerun": "off"}}
+    bare = demand_of(parse_scenario(still), tmp_path)
+    carried = demand_of(parse_scenario({**still, "replay": {"allow_devices": True}, "devices": [
+        {"plugin": "viscous-damper", "params": {"mass_kg": 0.3}}]}), tmp_path)
+    assert bare.device_mass_kg == 0.0 and carried.device_mass_kg == pytest.approx(0.3)
+    geometry = build_geometry(parse_scenario(still))
+    home = np.zeros(6)
+    gravity = gravity_vector(build_world_settings(parse_scenario(still)).gravity)
+    damper = BodyInertia(0.3, np.array([0.0, 0.0, 0.05]), np.zeros((3, 3)))
+    share = (np.abs(static_servo_torques(geometry, home, gravity, payload=damper))
+             - np.abs(static_servo_torques(geometry, home, gravity)))
+    rise = carried.rms_torque - bare.rms_torque
+    assert np.allclose(rise, share, rtol=0.05, atol=2e-3), (rise, share)
