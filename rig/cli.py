@@ -319,9 +319,9 @@ def _size_command(args: argparse.Namespace) -> int:
     from rig.sizing import size_scenarios
 
     scenarios = []
-    for path in args.scenarios:
-        scenario, folder = load_scenario(path)
-        scenarios.append((scenario, folder, str(path)))
+    for name in args.scenarios:
+        scenario, folder = load_scenario(_scenario_file(name))
+        scenarios.append((scenario, folder, str(name)))
     report = size_scenarios(scenarios, Path(args.out), args.force)
     for name, result in report["scenarios"].items():
         print(f"{name}: smallest passing actuator {result['smallest_passing'] or 'none'}")
@@ -554,7 +554,8 @@ def _parser() -> argparse.ArgumentParser:
     size = commands.add_parser(
         "size", help="servo torque-speed demand of scenarios against the actuator catalogue")
     size.add_argument("scenarios", nargs="+", metavar="SCENARIO",
-                      help="scenario YAML files whose motion the actuators must follow")
+                      help="scenario YAML files or bundled scenario names whose motion the "
+                      "actuators must follow")
     size.add_argument("--out", required=True, metavar="DIR",
                       help="folder to create for sizing.md, sizing.json and figures/")
     size.add_argument("--force", action="store_true", help="replace DIR if it exists")
