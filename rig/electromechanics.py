@@ -382,7 +382,7 @@ def _first_change(start: np.ndarray, end: np.ndarray, modes: np.ndarray,
     """The first tau in [0, 1) at which the selection's modes change along the
     candidates start + tau (end - start), each (5, n) and affine in tau; 1.0 if none."""
     difference = end - start
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # inf: no crossing
         gaps = start[:, None, :] - start[None, :, :]
         slopes = difference[:, None, :] - difference[None, :, :]
         crossings = -gaps / slopes
