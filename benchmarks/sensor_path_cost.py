@@ -21,7 +21,7 @@ from rig.bundled import SCENARIOS_DIR
 from rig.emulate import simulate_with_devices
 from rig.payload import device_payload
 from rig.physics import RigWorld
-from rig.plugins import make_device, plugin_manager
+from rig.plugins import make_devices, plugin_manager
 from rig.replay import replay_command
 from rig.run import (
     build_drive,
@@ -43,8 +43,7 @@ def _emulate(name: str, coupling: str, duration_s: float) -> float:
     document["emulate"]["coupling"] = coupling
     scenario = parse_scenario(document, name)
     manager = plugin_manager()
-    devices = [make_device(manager, spec.plugin, spec.params, f"devices[{i}]")
-               for i, spec in enumerate(scenario.devices)]
+    devices = make_devices(manager, scenario.devices, name)
     geometry = build_geometry(scenario)
     settings = build_world_settings(scenario)
     command = replay_command(geometry, build_input(scenario, folder), settings.physics_hz,

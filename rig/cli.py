@@ -226,7 +226,7 @@ def _run_command(args: argparse.Namespace) -> int:
 
 
 def _validate_command(args: argparse.Namespace) -> int:
-    from rig.plugins import make_device, plugin_manager
+    from rig.plugins import make_devices, plugin_manager
     from rig.run import build_geometry, build_input
     from rig.scenario import load_scenario
 
@@ -238,8 +238,7 @@ def _validate_command(args: argparse.Namespace) -> int:
             print(f"{path}: ok (workspace map, {scenario.workspace.method})")
             continue
         motion = build_input(scenario, folder, str(path))
-        for i, spec in enumerate(scenario.devices):
-            make_device(manager, spec.plugin, spec.params, f"{path}: devices[{i}]")
+        make_devices(manager, scenario.devices, str(path))
         print(f"{path}: ok ({scenario.mode}, {motion.duration:.1f} s of input, axes "
               f"{', '.join(motion.available_axes)})")
     return EXIT_OK

@@ -39,6 +39,7 @@ __all__ = [
     "device_listings",
     "guarded_call",
     "make_device",
+    "make_devices",
     "plugin_manager",
     "step_watchdog",
 ]
@@ -234,3 +235,11 @@ def make_device(manager: pluggy.PluginManager, name: str, params: Mapping[str, A
     guarded_call(name, "describing the device", check_wearable, device, where,
                  passthrough=(ScenarioError,))
     return device
+
+
+def make_devices(manager: pluggy.PluginManager, specs: Iterable[Any],
+                 source: str) -> list[Device]:
+    """A scenario's devices (its ``devices`` entries: ``plugin`` and ``params`` each), made
+    by `make_device`; errors name ``SOURCE: devices[i]``."""
+    return [make_device(manager, spec.plugin, spec.params, f"{source}: devices[{i}]")
+            for i, spec in enumerate(specs)]

@@ -33,7 +33,7 @@ from rig.errors import KinematicsError, PhysicsError, PluginError, ScenarioError
 from rig.geometry import PlatformGeometry
 from rig.payload import device_payload
 from rig.physics import RigWorld, WorldSettings
-from rig.plugins import make_device, plugin_manager, step_watchdog
+from rig.plugins import make_devices, plugin_manager, step_watchdog
 from rig.recording_input import recording_motion
 from rig.replay import ReplayCommand, ReplaySettings, replay_command
 from rig.run_stream import FigureData, RunRecorder, simulate_segmented
@@ -514,10 +514,7 @@ def simulate_scenario_run(
     world_settings = build_world_settings(scenario)
     stride = _output_stride(scenario, source)
     manager = plugin_manager()
-    devices = [
-        make_device(manager, spec.plugin, spec.params, f"{source}: devices[{i}]")
-        for i, spec in enumerate(scenario.devices)
-    ] if run == SUPPRESSED else []
+    devices = make_devices(manager, scenario.devices, source) if run == SUPPRESSED else []
     command = build_command(scenario, geometry, world_settings,
                             build_input(scenario, folder, source), source)
     context = RunContext(scenario, source, folder, folder, (run,), geometry, world_settings,
@@ -574,10 +571,7 @@ def run_scenario(
     world_settings = build_world_settings(scenario, gui)
     stride = _output_stride(scenario, source)
     manager = plugin_manager(_builtin_observers(scenario, rerun_mode))
-    devices = [
-        make_device(manager, spec.plugin, spec.params, f"{source}: devices[{i}]")
-        for i, spec in enumerate(scenario.devices)
-    ]
+    devices = make_devices(manager, scenario.devices, source)
     input_phase = "fusion" if scenario.input.recording is not None else "input"
     if progress is not None:
         progress(input_phase, 0.0)

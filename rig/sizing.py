@@ -81,7 +81,7 @@ def demand_of(scenario, folder: Path, source: str = "scenario") -> ServoDemand:
     """Run ``scenario`` in the rig with the ideal drive and measure each servo's demand."""
     from rig.payload import device_payload
     from rig.physics import RigWorld
-    from rig.plugins import make_device, plugin_manager
+    from rig.plugins import make_devices, plugin_manager
     from rig.replay import replay_command
     from rig.run import build_geometry, build_input, build_replay_settings, build_world_settings
     from rig.simulation import simulate
@@ -95,9 +95,7 @@ def demand_of(scenario, folder: Path, source: str = "scenario") -> ServoDemand:
     command = replay_command(geometry, motion, settings.physics_hz,
                              build_replay_settings(ideal), ideal.duration_s)
     manager = plugin_manager()
-    payload = device_payload([
-        make_device(manager, spec.plugin, spec.params, f"{source}: devices[{i}]")
-        for i, spec in enumerate(scenario.devices)])
+    payload = device_payload(make_devices(manager, scenario.devices, source))
     with RigWorld(geometry, settings, payload=payload) as world:
         record = simulate(world, IdealDrive(world.dt), command.trajectory)
     after = record.t >= ideal.replay.settle_s
