@@ -6,7 +6,9 @@ import os
 import shutil
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -39,3 +41,28 @@ def third_party_site(tmp_path_factory: pytest.TempPathFactory) -> Path:
     )
     assert process.returncode == 0, process.stderr
     return target
+
+
+def _assert_json_close(found: Any, stored: Any, where: str) -> None:
+    """Nested JSON values equal, floats to 1e-9 (relative or absolute), NaN equal to NaN;
+    ``where`` names the first value that differs."""
+    if isinstance(stored, dict):
+        assert isinstance(found, dict) and sorted(found) == sorted(stored), where
+        for key in stored:
+            _assert_json_close(found[key], stored[key], f"{where}.{key}")
+    elif isinstance(stored, list):
+        assert isinstance(found, list) and len(found) == len(stored), where
+        for i, (a, b) in enumerate(zip(found, stored, strict=True)):
+            _assert_json_close(a, b, f"{where}[{i}]")
+    elif isinstance(stored, float) and not isinstance(found, bool):
+        assert isinstance(found, int | float), where
+        assert found == pytest.approx(stored, rel=1e-9, abs=1e-9, nan_ok=True), \
+            f"{where}: {found!r} != {stored!r}"
+    else:
+        assert found == stored, f"{where}: {found!r} != {stored!r}"
+
+
+@pytest.fixture
+def assert_json_close() -> Callable[[Any, Any, str], None]:
+    """The comparison of stored reference values (`_assert_json_close`)."""
+    return _assert_json_close

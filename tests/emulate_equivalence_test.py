@@ -21,6 +21,7 @@ import copy
 import hashlib
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -86,26 +87,11 @@ def _run(case: str, out: Path) -> dict[str, Any]:
             "trajectory_sha256": digests, "trajectory_rows": rows}
 
 
-def _assert_close(found: Any, stored: Any, where: str) -> None:
-    if isinstance(stored, dict):
-        assert isinstance(found, dict) and sorted(found) == sorted(stored), where
-        for key in stored:
-            _assert_close(found[key], stored[key], f"{where}.{key}")
-    elif isinstance(stored, list):
-        assert isinstance(found, list) and len(found) == len(stored), where
-        for i, (a, b) in enumerate(zip(found, stored, strict=True)):
-            _assert_close(a, b, f"{where}[{i}]")
-    elif isinstance(stored, float) and not isinstance(found, bool):
-        assert isinstance(found, int | float), where
-        assert found == pytest.approx(stored, rel=1e-9, abs=1e-9, nan_ok=True), \
-            f"{where}: {found!r} != {stored!r}"
-    else:
-        assert found == stored, f"{where}: {found!r} != {stored!r}"
-
-
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_same_metrics_and_trajectory_as_before(case: str, tmp_path: Path,
-                                               monkeypatch: pytest.MonkeyPatch) -> None:
+def test_same_metrics_and_trajectory_as_before(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+    assert_json_close: Callable[[Any, Any, str], None],
+) -> None:
     import rig.device_imu
     import rig.emulate
     import rig.force_sensor
@@ -129,8 +115,8 @@ def test_same_metrics_and_trajectory_as_before(case: str, tmp_path: Path,
     # segments (0.7 s at 1 kHz)
     runs = len(found["trajectory_sha256"]) if CASES[case]["mode"] == "emulate" else 1
     assert segments == [700, 700, 700, 500] * runs
-    _assert_close(found["trajectory_rows"], stored["trajectory_rows"], f"{case}.rows")
-    _assert_close(found["metrics"], stored["metrics"], case)
+    assert_json_close(found["trajectory_rows"], stored["trajectory_rows"], f"{case}.rows")
+    assert_json_close(found["metrics"], stored["metrics"], case)
     assert found["trajectory_sha256"] == stored["trajectory_sha256"]
 
 

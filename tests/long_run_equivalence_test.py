@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -92,26 +92,11 @@ def _run(case: str, out: Path) -> dict[str, Any]:
             "trajectory_sha256": digests}
 
 
-def _assert_close(found: Any, stored: Any, where: str) -> None:
-    if isinstance(stored, dict):
-        assert isinstance(found, dict) and sorted(found) == sorted(stored), where
-        for key in stored:
-            _assert_close(found[key], stored[key], f"{where}.{key}")
-    elif isinstance(stored, list):
-        assert isinstance(found, list) and len(found) == len(stored), where
-        for i, (a, b) in enumerate(zip(found, stored, strict=True)):
-            _assert_close(a, b, f"{where}[{i}]")
-    elif isinstance(stored, float) and not isinstance(found, bool):
-        assert isinstance(found, int | float), where
-        assert math.isclose(found, stored, rel_tol=1e-9, abs_tol=1e-9), \
-            f"{where}: {found!r} != {stored!r}"
-    else:
-        assert found == stored, f"{where}: {found!r} != {stored!r}"
-
-
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_same_metrics_and_trajectory_bytes_as_before(case: str, tmp_path: Path,
-                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+def test_same_metrics_and_trajectory_bytes_as_before(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+    assert_json_close: Callable[[Any, Any, str], None],
+) -> None:
     # short segments and blocks, so that these short runs cross many of each
     import rig.run_stream
     import rig.streaming_metrics
@@ -121,7 +106,7 @@ def test_same_metrics_and_trajectory_bytes_as_before(case: str, tmp_path: Path,
     stored = json.loads(REFERENCE.read_text())[case]
     found = _run(case, tmp_path / "out")
     assert found["trajectory_sha256"] == stored["trajectory_sha256"]
-    _assert_close(found["metrics"], stored["metrics"], case)
+    assert_json_close(found["metrics"], stored["metrics"], case)
 
 
 @pytest.mark.parametrize("case", sorted(COMMAND_CASES))
