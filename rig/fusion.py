@@ -1,6 +1,7 @@
 """Kalman fusion of accelerometer and gyroscope into wrist angles. Paper section 2.4.
 
-Per tilt axis, a two-state Kalman filter (filterpy) with state x = [angle, gyro bias]:
+Per tilt axis, a two-state Kalman filter (`rig.kalman_smoother`, compiled with numba; the
+steps of filterpy's ``KalmanFilter``) with state x = [angle, gyro bias]:
 
     x_k = F x_{k-1} + B u_k,   F = [[1, -dt], [0, 1]] (eq. 22),  B = [dt, 0]^T (eq. 23)
     z_k = H x_k + v,           H = [1, 0],  Q = diag(Qa, Qbias) (eq. 24),  R
@@ -290,48 +291,26 @@ def kalman_tilt(
     (N,) array
         Filtered (or smoothed) angle, rad.
     """
-    from filterpy.kalman import KalmanFilter
+    from rig.kalman_smoother import filter_and_smooth
 
     settings = settings or KalmanSettings()
     scale = dt / settings.reference_dt_s
-    kf = KalmanFilter(dim_x=2, dim_z=1, dim_u=1)
-    kf.F = np.array([[1.0, -dt], [0.0, 1.0]])  # Paper eq. 22.
-    kf.B = np.array([[dt], [0.0]])  # Paper eq. 23.
-    kf.H = np.array([[1.0, 0.0]])
-    kf.Q = np.diag([settings.q_angle, settings.q_bias]) * scale  # Paper eq. 24.
-    kf.R = np.array([[settings.r_angle / scale]])
-    n = tilt.size
+    transition = np.array([[1.0, -dt], [0.0, 1.0]])  # Paper eq. 22.
+    control = np.array([dt, 0.0])  # Paper eq. 23.
+    process = np.diag([settings.q_angle, settings.q_bias]) * scale  # Paper eq. 24.
     if rate is None:
-        inputs = np.zeros(n)
+        inputs = np.zeros(tilt.size)
         bias = 0.0
     else:
         inputs = _step_rates(rate[:, None], dt)[:, 0]
         bias = float(np.mean(rate))
-    kf.x = np.array([[float(np.median(tilt))], [bias]])
-    kf.P = np.diag([float(np.var(tilt)) + settings.r_angle, _BIAS_PRIOR_RADPS**2])
-    means, covariances, means_prior, covariances_prior = kf.batch_filter(
-        tilt.reshape(n, 1, 1), us=inputs.reshape(n, 1, 1)
+    x0 = np.array([float(np.median(tilt)), bias])
+    p0 = np.diag([float(np.var(tilt)) + settings.r_angle, _BIAS_PRIOR_RADPS**2])
+    states = filter_and_smooth(
+        tilt, inputs, x0, p0, transition, control, process,
+        settings.r_angle / scale, settings.smooth,
     )
-    states = means[:, :, 0]
-    if settings.smooth:
-        states = _rts(states, covariances, means_prior[:, :, 0], covariances_prior, kf.F)
-    return states[:, 0]
-
-
-def _rts(
-    means: np.ndarray,
-    covariances: np.ndarray,
-    means_prior: np.ndarray,
-    covariances_prior: np.ndarray,
-    transition: np.ndarray,
-) -> np.ndarray:
-    """Rauch-Tung-Striebel smoother. It works from the saved priors, so the control input
-    is honoured (filterpy's ``rts_smoother`` recomputes F x and would drop B u)."""
-    gains = covariances[:-1] @ transition.T @ np.linalg.inv(covariances_prior[1:])
-    smoothed = means.copy()
-    for k in range(means.shape[0] - 2, -1, -1):
-        smoothed[k] = means[k] + gains[k] @ (smoothed[k + 1] - means_prior[k + 1])
-    return smoothed
+    return states[:, 0].copy()
 
 
 def _spline(values: np.ndarray, dt: float):
