@@ -67,8 +67,12 @@ def reference_kalman_tilt(tilt, rate, dt, settings):
     )[:, 0]
 
 
-def assert_close(actual, expected):
+def assert_close(actual, expected, dt=None):
+    """Within RTOL of each column's largest value; the bias (second column) of a state
+    within RTOL of the angle's scale over dt too (its rounding comes from the angle's)."""
     scale = np.max(np.abs(expected), axis=0)
+    if dt is not None:
+        scale[1] = max(scale[1], scale[0] / dt)
     assert np.all(np.abs(actual - expected) <= RTOL * scale), (
         np.max(np.abs(actual - expected) / scale))
 
@@ -101,7 +105,7 @@ def test_the_settled_gain_stands_for_the_rest():
     for smooth in (False, True):
         args = (z, u, np.array([0.1, 0.0]), p0, transition, np.array([dt, 0.0]), process,
                 0.03, smooth)
-        assert_close(filter_and_smooth(*args), reference_states(*args))
+        assert_close(filter_and_smooth(*args), reference_states(*args), dt)
 
 
 finite = st.floats(-10.0, 10.0, allow_nan=False)
@@ -124,4 +128,4 @@ def test_filter_and_smooth_equals_filterpy(n, seed, dt, log_q, log_r, x0, smooth
     p0 = np.diag(rng.uniform(1e-4, 1.0, 2))
     args = (z, u, np.array(x0), p0, np.array([[1.0, -dt], [0.0, 1.0]]),
             np.array([dt, 0.0]), process, 10.0**log_r, smooth)
-    assert_close(filter_and_smooth(*args), reference_states(*args))
+    assert_close(filter_and_smooth(*args), reference_states(*args), dt)
