@@ -357,25 +357,50 @@ def _euler_rates(angles: np.ndarray, body: np.ndarray) -> np.ndarray:
     )
 
 
-def _skew(vectors: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) cross-product matrices of (N, 3) vectors."""
-    out = np.zeros((vectors.shape[0], 3, 3))
-    out[:, 0, 1], out[:, 0, 2] = -vectors[:, 2], vectors[:, 1]
-    out[:, 1, 0], out[:, 1, 2] = vectors[:, 2], -vectors[:, 0]
-    out[:, 2, 0], out[:, 2, 1] = -vectors[:, 1], vectors[:, 0]
+#: Rows of a block of the lever arm's least squares reduced (QR) at a time.
+_QR_ROWS = 65_536
+
+
+def _angular_acceleration(rates: np.ndarray, dt: float) -> np.ndarray:
+    """(N, 3) derivative of the quintic spline through the gyro samples."""
+    t, spline = _spline(rates, dt)
+    return spline.derivative(1)(t)
+
+
+def _lever_row(row: int, rates: np.ndarray, accelerations: np.ndarray) -> np.ndarray:
+    """(N, 3) row ``row`` of the matrices A with A p = alpha x p + omega x (omega x p).
+
+    A = [alpha]_x + [omega]_x [omega]_x: off the diagonal alpha's cross-product entry plus
+    omega_i omega_j, on it minus the squares of the two other components.
+    """
+    w, a = rates, accelerations
+    out = np.empty_like(w)
+    others = [j for j in range(3) if j != row]
+    for j in range(3):
+        if j == row:
+            out[:, j] = -(w[:, others[1]] * w[:, others[1]]) - w[:, others[0]] * w[:, others[0]]
+        else:
+            # [alpha]_x[i, j] = -alpha_m for (i, j, m) an even permutation, +alpha_m else.
+            m = 3 - row - j
+            sign = -1.0 if (j - row) % 3 == 1 else 1.0
+            out[:, j] = sign * a[:, m] + w[:, row] * w[:, j]
     return out
 
 
-def _lever_matrices(rates: np.ndarray, dt: float) -> np.ndarray:
-    """(N, 3, 3) matrices A with A p = alpha x p + omega x (omega x p)."""
-    t, spline = _spline(rates, dt)
-    omega = _skew(rates)
-    return _skew(spline.derivative(1)(t)) + omega @ omega
+def _lever_acceleration(
+    rates: np.ndarray, accelerations: np.ndarray, lever: np.ndarray
+) -> np.ndarray:
+    """(N, 3) alpha x p + omega x (omega x p), row by row of A p."""
+    out = np.empty_like(rates)
+    for row in range(3):
+        out[:, row] = _lever_row(row, rates, accelerations) @ lever
+    return out
 
 
 def _fit_lever_arm(
     force: np.ndarray,
     rates: np.ndarray,
+    accelerations: np.ndarray,
     up: np.ndarray,
     gravity: float,
     rotation_vectors: np.ndarray,
@@ -386,15 +411,32 @@ def _fit_lever_arm(
     There f - g (up + up x theta) = alpha x p + omega x (omega x p): the gravity part
     comes from the angles theta (rotation vectors) of the previous pass, the rest is
     linear in p. Directions the motion does not excite are left at zero.
+
+    The 3 N equations are taken one force component at a time (N rows of A p = f_i, each
+    column high-passed on its own, as the whole design matrix's columns would be) and
+    reduced to the triangular factor of their QR decomposition in blocks of rows; the
+    least squares of the stacked factor (``lstsq``, rcond 1e-3) is that of every row.
     """
     from scipy import signal as sps
 
     sos = sps.butter(4, _LEVER_ARM_BAND_HZ, btype="highpass", fs=1.0 / dt, output="sos")
-    residual = force - gravity * np.cross(up, rotation_vectors)
-    target = sps.sosfiltfilt(sos, residual, axis=0, padtype="even")
-    design = _lever_matrices(rates, dt).reshape(-1, 9)
-    design = sps.sosfiltfilt(sos, design, axis=0, padtype="even").reshape(-1, 3)
-    lever, *_ = np.linalg.lstsq(design, target.reshape(-1), rcond=1e-3)
+    factor = np.zeros((0, 4))
+    block = np.empty((force.shape[0], 4))
+    for row in range(3):
+        residual = force[:, row] - gravity * (
+            up[(row + 1) % 3] * rotation_vectors[:, (row + 2) % 3]
+            - up[(row + 2) % 3] * rotation_vectors[:, (row + 1) % 3]
+        )
+        block[:, 3] = sps.sosfiltfilt(sos, residual, padtype="even")
+        del residual
+        design = _lever_row(row, rates, accelerations)
+        for j in range(3):
+            block[:, j] = sps.sosfiltfilt(sos, design[:, j], padtype="even")
+        del design
+        for first in range(0, block.shape[0], _QR_ROWS):
+            stacked = np.vstack([factor, block[first:first + _QR_ROWS]])
+            factor = np.linalg.qr(stacked, mode="r")
+    lever, *_ = np.linalg.lstsq(factor[:3, :3], factor[:3, 3], rcond=1e-3)
     return lever
 
 
@@ -455,39 +497,51 @@ def fuse_with_report(
         return WristMotion(t=recording.t, **columns), report
 
     lever = np.zeros(3)
-    lever_matrices = _lever_matrices(recording.gyro, dt) if settings.lever_arm else None
+    accelerations = (
+        _angular_acceleration(recording.gyro, dt) if settings.lever_arm else None
+    )
     angles: np.ndarray | None = None
     for _ in range(1 + settings.refinement_passes):
         previous = angles
         force = recording.acc
-        if lever_matrices is not None:
-            force = force - lever_matrices @ lever
+        if accelerations is not None:
+            force = force - _lever_acceleration(recording.gyro, accelerations, lever)
         level = _level(force, mapping, recording.source)
         leveled_force = force @ level.rotation.T
-        leveled_rates = recording.gyro @ level.rotation.T
+        del force
+        gravity = float(np.linalg.norm(leveled_force.mean(axis=0)))
         tilt_force = leveled_force
         if settings.force_lowpass_hz is not None:
             sos = sps.butter(4, settings.force_lowpass_hz, fs=recording.rate_hz, output="sos")
             tilt_force = sps.sosfiltfilt(sos, leveled_force, axis=0, padtype="even")
+        del leveled_force
+        leveled_rates = recording.gyro @ level.rotation.T
         body = leveled_rates @ axes.T  # hand-frame body rates, columns in AXES order
         rates = body if angles is None else _euler_rates(angles, body)
-        angles = np.empty_like(body)
+        del body
+        angles = np.empty_like(rates)
         for index, name in enumerate(AXES):
             if name == level.vertical:
                 angle = _integrated_rate(rates[:, index], dt, settings.drift_cutoff_hz)
             else:
                 tilt = _tilt(tilt_force, level.up, axes[index])
                 angle = kalman_tilt(tilt, rates[:, index], dt, settings)
+                del tilt
             angles[:, index] = angle - angle.mean()
-        if lever_matrices is not None:
+            del angle
+        del tilt_force, rates
+        if accelerations is not None:
             raw_force = recording.acc @ level.rotation.T
-            gravity = float(np.linalg.norm(leveled_force.mean(axis=0)))
             lever_leveled = _fit_lever_arm(
-                raw_force, leveled_rates, level.up, gravity, angles @ axes, dt
+                raw_force, leveled_rates, accelerations @ level.rotation.T, level.up,
+                gravity, angles @ axes, dt,
             )
+            del raw_force
             lever = level.rotation.T @ lever_leveled
+        del leveled_rates
         if previous is not None and np.sqrt(np.mean((angles - previous) ** 2)) < _CONVERGED_RAD:
             break
+        del previous
     report = FusionReport(
         level.vertical, level.tilt_deg, lever if settings.lever_arm else None, settings
     )
