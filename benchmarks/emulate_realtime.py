@@ -1,6 +1,7 @@
 """Real-time factor of emulate mode at 1 kHz with each bundled device, one run.
 
     python benchmarks/emulate_realtime.py [--duration-s 5] [--repeats 3]
+        [--baseline SOURCE_TREE] [--rounds 2]
 
 For every bundled device scenario (rig/scenarios/device_*.yaml) and the scenario without
 a device, the suppressed (or only) run's servo loop is timed from the first physics step
@@ -13,11 +14,20 @@ the absolute figure on a loaded machine. Times are the process's CPU time
 (``time.process_time``: on a shared machine the wall time also counts the other
 processes' turns; the wall-time factor is printed too).
 Repeats are interleaved; the best of each is kept. Target: >= 10x real time.
+
+``--baseline`` measures another source tree of tremor-rig the same way, in child
+processes that alternate with this tree's, ``--rounds`` times each (a folder holding
+``rig/``, ``rig_plugins/`` and ``benchmarks/``: ``git archive main rig plugins benchmarks
+| tar -x -C DIR && ln -s plugins DIR/rig_plugins``), and prints both trees' emulate /
+replay ratios side by side (the best of each tree's rounds).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -89,11 +99,59 @@ def measure(duration_s: float = 5.0,
                    duration_s / walls[name]) for name in SCENARIOS}
 
 
+_CHILD = r"""
+import json, os, sys
+source = sys.argv[1]
+sys.meta_path = [f for f in sys.meta_path if "editable" not in repr(f)]
+sys.path.insert(0, source)
+sys.path.insert(0, os.path.join(source, "benchmarks"))
+import rig
+import emulate_realtime
+factors = emulate_realtime.measure(float(sys.argv[2]), int(sys.argv[3]))
+print(json.dumps({"rig": os.path.dirname(rig.__file__), "factors": factors}))
+"""
+
+
+def _measure_tree(source: str, duration_s: float, repeats: int) -> dict:
+    """measure() in a child process importing rig (and its plug-ins) from ``source``."""
+    done = subprocess.run([sys.executable, "-c", _CHILD, source, str(duration_s),
+                           str(repeats)], stdout=subprocess.PIPE, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def compare(baseline: str, duration_s: float, repeats: int, rounds: int) -> None:
+    """Print this tree's and ``baseline``'s emulate / replay ratios, measured alternately."""
+    trees = [("baseline", str(Path(baseline).resolve())),
+             ("this", str(Path(__file__).resolve().parents[1]))]
+    best: dict[tuple[str, str], tuple[float, float]] = {}
+    for _ in range(rounds):
+        for label, source in trees:
+            found = _measure_tree(source, duration_s, repeats)
+            print(f"{label:<8} ({found['rig']})", flush=True)
+            for name, (factor, ratio, _) in found["factors"].items():
+                print(f"  {name:<24} real-time factor {factor:6.2f} x   emulate / replay "
+                      f"{ratio:5.2f}", flush=True)
+                kept = best.get((label, name))
+                if kept is None or ratio < kept[1]:
+                    best[(label, name)] = (factor, ratio)
+    print(f"emulate / replay per-step CPU time, {duration_s:g} s at 1 kHz, DC drive (best of "
+          f"{rounds} rounds of {repeats}; target <= 1.2)")
+    for name in SCENARIOS:
+        (_, before), (factor, after) = best[("baseline", name)], best[("this", name)]
+        print(f"  {name:<24} baseline {before:5.2f}   this {after:5.2f}   "
+              f"(this tree's real-time factor {factor:5.2f} x)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration-s", type=float, default=5.0)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--baseline", help="another tremor-rig source tree to compare with")
+    parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
+    if args.baseline:
+        compare(args.baseline, args.duration_s, args.repeats, args.rounds)
+        return
     factors = measure(args.duration_s, args.repeats)
     print(f"emulate mode, {args.duration_s:g} s at 1 kHz, DC drive (best of {args.repeats})")
     for name, (factor, ratio, wall) in factors.items():

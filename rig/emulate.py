@@ -61,7 +61,7 @@ from rig.inertia import BodyInertia, tool_inertia
 from rig.kinematics import poses_about_pivot
 from rig.payload import combine_bodies, device_body
 from rig.physics import RigState, RigWorld
-from rig.plugins import DEFAULT_STEP_TIMEOUT_S, guarded_call, step_watchdog
+from rig.plugins import DEFAULT_STEP_TIMEOUT_S, guarded_call, step_call, step_watchdog
 from rig.postural_control import WearerHold, hold_from_spec
 from rig.replay import ReplayCommand
 from rig.signals import AXES
@@ -291,6 +291,10 @@ class _DeviceLoop:
         self._imu_at = np.concatenate((np.arange(27, 30), *(
             np.arange(_DEVICES_AT + 6 * d + 3, _DEVICES_AT + 6 * d + 6)
             for d in range(len(self.devices))))).astype(np.int64)
+        # per device: its index, itself, its name, its timeout and its IMU's slice of the row
+        self._each = [(d, device, device.name, self.timeouts[d],
+                       slice(_DEVICES_AT + 6 * d + 3, _DEVICES_AT + 6 * d + 6))
+                      for d, device in enumerate(self.devices)]
 
     def start_segment(self, first_step: int, steps: int) -> None:
         """Steps [first_step, first_step + steps) come next."""
@@ -326,6 +330,8 @@ class _DeviceLoop:
     def loads(self, k: int, state: RigState) -> np.ndarray:
         """Push every device's load onto the tool (step k of the segment); returns the
         generalized wrist torques."""
+        # (this runs every physics step: the per-device constants are bound once, the
+        # plug-in calls go through rig.plugins.step_call, and the push in floats)
         if not self.devices:  # nothing senses the tool: its readings are not formed
             return _NO_LOAD
         row = self.tool_state(state)
@@ -334,27 +340,24 @@ class _DeviceLoop:
         total = self.wrenches[k]
         point, pivot, world = self._point, self.pivot, self.world
         time, dt = state.time, world.dt
-        for d, device in enumerate(self.devices):
-            at = _DEVICES_AT + 6 * d + 3
-            tool.imu_specific_force = row[at:at + 3]
-            timeout = self.timeouts[d]
-            name = device.name
-            wrench = guarded_call(name, "wrench()", _as_wrench, device, tool, dt,
-                                  time_s=time, timeout_s=timeout)
+        push, peak_torque, peak_power = world.push_tool_floats, self.peak_torque, \
+            self.peak_power
+        for d, device, name, timeout, imu in self._each:
+            tool.imu_specific_force = row[imu]
+            wrench = step_call(name, "wrench()", timeout, time, _as_wrench, device, tool, dt)
             if wrench.shape != (6,) or not _add_device_load(wrench, row, d, pivot,
                                                              generalized, total, point):
                 raise PluginError(f"plug-in {name!r} returned "
                                   f"{check_wrench(wrench) or 'a non-finite or malformed load'}"
                                   f" at t = {time:.4f} s")
-            force = wrench.tolist()
-            world.push_tool_floats(force[:3], force[3:], point.tolist())
-            figures = guarded_call(name, "telemetry()", _telemetry, device,
-                                   time_s=time, timeout_s=timeout)
+            fx, fy, fz, tx, ty, tz = wrench.tolist()
+            push([fx, fy, fz], [tx, ty, tz], point.tolist())
+            figures = step_call(name, "telemetry()", timeout, time, _telemetry, device)
             torque, power = abs(figures.get("torque_nm", 0.0)), abs(figures.get("power_w", 0.0))
-            if torque > self.peak_torque[name]:
-                self.peak_torque[name] = torque
-            if power > self.peak_power[name]:
-                self.peak_power[name] = power
+            if torque > peak_torque[name]:
+                peak_torque[name] = torque
+            if power > peak_power[name]:
+                peak_power[name] = power
         if not self.loaded:
             self.loaded = bool(world.tool_load.any())
         return generalized

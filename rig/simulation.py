@@ -107,8 +107,10 @@ def simulate(
     rows = np.empty((steps, state_width + 18))
     setpoints, setpoint_rates = trajectory.angles, trajectory.rates
     accelerations = trajectory.accelerations
-    if setpoint_source is not None:
-        setpoints, setpoint_rates, accelerations = (np.empty((steps, 6)) for _ in range(3))
+    made = None
+    if setpoint_source is not None:  # rows [angles, rates, accelerations] per step
+        made = np.empty((steps, 3, 6))
+        setpoints, setpoint_rates, accelerations = made[:, 0], made[:, 1], made[:, 2]
     static = np.zeros(6)
     mass = np.eye(6)
     state = world.state
@@ -120,8 +122,8 @@ def simulate(
     for k in range(steps):
         if before_step is not None:
             before_step(k, state)
-        if setpoint_source is not None:
-            setpoints[k], setpoint_rates[k], accelerations[k] = setpoint_source(k, state)
+        if made is not None:
+            made[k] = setpoint_source(k, state)
         if k % refresh_every == 0:
             mass = dynamics.servo_mass_matrix(
                 geometry, state.platform_pose, state.servo_angles, rotor, world.payload

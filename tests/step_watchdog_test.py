@@ -98,3 +98,46 @@ def test_what_a_call_raises_is_named_and_the_next_call_is_watched() -> None:
                                               "ValueError: 'the device broke'"):
             guarded_call("broken", "wrench()", broken, time_s=2.0, timeout_s=0.05)
         assert _stopped_after(0.05) >= 0.05
+
+
+def _fails() -> None:
+    raise ValueError("broken on purpose")
+
+
+@pytest.mark.parametrize("watching", [True, False])
+def test_step_call_is_guarded_call_with_its_messages(watching: bool) -> None:
+    """rig.plugins.step_call, the device loop's per-step call, returns, refuses and stops as
+    guarded_call does, with the same messages, inside step_watchdog() and outside it."""
+    import contextlib
+    import threading
+
+    from rig.plugins import step_call
+
+    block = step_watchdog() if watching else contextlib.nullcontext()
+    with block:
+        assert step_call("quick", "wrench()", 0.3, 1.0, lambda a, b: a + b, 2, 5) == 7
+        messages = []
+        for call in (lambda f: step_call("broken", "wrench()", 0.3, 1.0, f),
+                     lambda f: guarded_call("broken", "wrench()", f, time_s=1.0,
+                                            timeout_s=0.3)):
+            with pytest.raises(PluginError) as caught:
+                call(_fails)
+            messages.append(str(caught.value))
+        assert messages[0] == messages[1] == ("plug-in 'broken' failed in wrench() at t = "
+                                              "1.0000 s: ValueError: 'broken on purpose'")
+        start = time.perf_counter()
+        with pytest.raises(PluginError, match=r"did not return from wrench\(\) at t = "
+                                              r"1\.0000 s within 0\.2 s"):
+            step_call("spinner", "wrench()", 0.2, 1.0, _spin)
+        assert 0.2 <= time.perf_counter() - start < 0.2 + MARGIN_S
+        error = PluginError("passed through")
+        with pytest.raises(PluginError, match=r"^passed through$"):
+            step_call("any", "wrench()", 0.3, 1.0, lambda: (_ for _ in ()).throw(error))
+        # off the main thread the call runs unwatched, as guarded_call's does
+        found = []
+        worker = threading.Thread(target=lambda: found.append(
+            step_call("quick", "wrench()", 0.3, 1.0, lambda: 3)))
+        worker.start()
+        worker.join()
+        assert found == [3]
+    assert signal.getsignal(signal.SIGALRM) is not None
