@@ -107,8 +107,10 @@ def simulate(
     rows = np.empty((steps, state_width + 18))
     setpoints, setpoint_rates = trajectory.angles, trajectory.rates
     accelerations = trajectory.accelerations
-    if setpoint_source is not None:
-        setpoints, setpoint_rates, accelerations = (np.empty((steps, 6)) for _ in range(3))
+    made = None
+    if setpoint_source is not None:  # rows [angles, rates, accelerations] per step
+        made = np.empty((steps, 3, 6))
+        setpoints, setpoint_rates, accelerations = made[:, 0], made[:, 1], made[:, 2]
     static = np.zeros(6)
     mass = np.eye(6)
     state = world.state
@@ -117,11 +119,12 @@ def simulate(
     angles_at, rates_at = _RECORDED["servo_angles"], _RECORDED["servo_rates"]
     if loaded:
         j_inverse = _jacobian_inverse(geometry, state)
+    j_transpose = None if j_inverse is None else j_inverse.T  # (a view, kept per refresh)
     for k in range(steps):
         if before_step is not None:
             before_step(k, state)
-        if setpoint_source is not None:
-            setpoints[k], setpoint_rates[k], accelerations[k] = setpoint_source(k, state)
+        if made is not None:
+            made[k] = setpoint_source(k, state)
         if k % refresh_every == 0:
             mass = dynamics.servo_mass_matrix(
                 geometry, state.platform_pose, state.servo_angles, rotor, world.payload
@@ -129,13 +132,15 @@ def simulate(
             drive.set_mass_matrix(mass)
             if j_inverse is not None:
                 j_inverse = _jacobian_inverse(geometry, state)
+                j_transpose = j_inverse.T
         if j_inverse is not None or world.tool_loaded:
             # what is pushed on the tool this step enters the drive's implicit step as a
             # load on the horns, J^-T [F; M] (the virtual work of the wrench)
             if j_inverse is None:
                 drive.carry_load()
                 j_inverse = _jacobian_inverse(geometry, state)
-            drive.horn_load = j_inverse.T @ world.tool_load
+                j_transpose = j_inverse.T
+            drive.horn_load = j_transpose @ world.tool_load
             if wants_feedforward:
                 static = dynamics.static_servo_torques(
                     geometry, state.platform_pose, gravity, state.servo_angles, world.payload
