@@ -69,6 +69,7 @@ def _alarm(signum: int, frame: object) -> None:
 
 _MAIN_THREAD = threading.main_thread()
 _MAIN_IDENT = _MAIN_THREAD.ident
+_NO_KEYWORDS: dict[str, Any] = {}
 _watching = False
 # inside step_watchdog(): the deadline of the watched call running now and when the timer
 # fires, both in time.perf_counter's seconds (inf: no call / the timer is stopped)
@@ -166,14 +167,11 @@ def guarded_call(plugin: str, what: str, function: Callable[..., Any], *args: An
     except Interrupted:
         raise
     except _Overran:
-        raise PluginError(f"plug-in {plugin!r} did not return from {what}{_at(time_s)} "
-                          f"within {timeout_s:g} s (step watchdog; devices[].step_timeout_s "
-                          "sets it)") from None
+        raise _overran(plugin, what, time_s, timeout_s) from None
     except (PluginError, *passthrough):
         raise
     except BaseException as error:
-        raise PluginError(f"plug-in {plugin!r} failed in {what}{_at(time_s)}: "
-                          f"{type(error).__name__}: {shorten(str(error))}") from error
+        raise _failed(plugin, what, time_s, error) from error
 
 
 def step_call(plugin: str, what: str, timeout_s: float, time_s: float,
@@ -182,32 +180,32 @@ def step_call(plugin: str, what: str, timeout_s: float, time_s: float,
     for a device loop's calls, every physics step: the same guard, deadline and messages,
     with no keyword handling and no thread lookup in the common case (inside
     step_watchdog(), on the main thread)."""
-    global _deadline, _fires_at
     if not _watching or threading.get_ident() != _MAIN_IDENT:
         return guarded_call(plugin, what, function, *args, time_s=time_s,
                             timeout_s=timeout_s)
     try:
-        outer = _deadline  # _watched_call, inline
-        deadline = time.perf_counter() + timeout_s
-        try:
-            if deadline < _fires_at:
-                signal.setitimer(signal.ITIMER_REAL, timeout_s)
-                _fires_at = deadline
-            _deadline = deadline
-            return function(*args)
-        finally:
-            _deadline = outer
+        return _watched_call(timeout_s, function, args, _NO_KEYWORDS)
     except Interrupted:
         raise
     except _Overran:
-        raise PluginError(f"plug-in {plugin!r} did not return from {what}{_at(time_s)} "
-                          f"within {timeout_s:g} s (step watchdog; devices[].step_timeout_s "
-                          "sets it)") from None
+        raise _overran(plugin, what, time_s, timeout_s) from None
     except PluginError:
         raise
     except BaseException as error:
-        raise PluginError(f"plug-in {plugin!r} failed in {what}{_at(time_s)}: "
-                          f"{type(error).__name__}: {shorten(str(error))}") from error
+        raise _failed(plugin, what, time_s, error) from error
+
+
+def _overran(plugin: str, what: str, time_s: float | None, timeout_s: float | None
+             ) -> PluginError:
+    return PluginError(f"plug-in {plugin!r} did not return from {what}{_at(time_s)} "
+                       f"within {timeout_s:g} s (step watchdog; devices[].step_timeout_s "
+                       "sets it)")
+
+
+def _failed(plugin: str, what: str, time_s: float | None, error: BaseException
+            ) -> PluginError:
+    return PluginError(f"plug-in {plugin!r} failed in {what}{_at(time_s)}: "
+                       f"{type(error).__name__}: {shorten(str(error))}")
 
 
 def _at(time_s: float | None) -> str:
