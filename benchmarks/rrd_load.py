@@ -20,8 +20,8 @@ segment of rig.run_stream), with the context of a run of an hour: the same entit
 rates, decimation (rig.rerun_observer.LONG_RUN_HZ), chunking and flushes as the hour's
 own recording; only the values repeat every 10 s.
 
-The GUI itself (its drawing, its frame rate with 180 000 points a series) is not measured:
-there is no display here.
+What the viewer draws is checked by benchmarks/rrd_render.py (the web viewer in headless
+Chromium); its frame rate with 180 000 points a series on a GPU is not measured here.
 """
 
 from __future__ import annotations
