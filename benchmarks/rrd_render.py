@@ -9,13 +9,17 @@ file served over HTTP from this machine (``?url=http://127.0.0.1:PORT/recording.
 every request off this machine is refused. The viewer's own state
 (``WebHandle.viewer_state()``: the encoded ``GetStateResponse`` of its viewer-control API)
 is read every ``--poll`` seconds: the recording is loaded when the viewer lists nothing as
-still loading and its ``sim_time`` range is the same at two polls in a row. Then a
-screenshot is taken and its pixels are checked against the layout of the run's blueprint
-(rig.rerun_recording) at the default window of 1280x800:
+still loading and its ``sim_time`` range is the same at two polls in a row. It loads in a
+320x200 window (the viewer takes data in between frames, and the software renderer's
+frames at 1280x800 take seconds); the window is then made 1280x800, a screenshot is
+taken and its pixels are checked in the views of the run's blueprint
+(rig.rerun_recording; one run, as a replay without devices writes it), found from the
+time panel's separator lines and the blueprint's shares:
 
 - each wrist time-series view (abad, exfl, supr) and the drives' grid hold coloured ink
   (the series' colours; the viewer's own chrome is grey) over at least 1 % of their area;
-- the 3D view of the rig holds dark pixels (the legs) over at least 0.3 % of its area;
+- the 3D view of the rig holds the legs' grey (unsaturated, darker than the grid) over at
+  least 0.3 % of its area;
 - the time panel's data row spans at least 90 % of the panel's width.
 
 Printed: the time to load (page opened to loaded), the time the file's transfer took, the
@@ -327,7 +331,11 @@ def render(path: Path, png: Path, *, timeout_s: float = 3600.0, poll_s: float = 
     result["tab_peak_mb"] = memory.largest / 2**20
     result["console"] = messages
     image = _image(png)
-    boxes = regions(image)
+    try:
+        boxes = regions(image)
+    except ValueError as error:  # no viewer layout at all in the screenshot
+        result["pixels"] = {"layout": {"found": 0.0, "ok": False, "error": str(error)}}
+        return result
     result["regions"] = boxes
     result["pixels"] = pixel_checks(image, boxes)
     return result
@@ -354,8 +362,7 @@ def _report(result: dict) -> bool:
         print(f"    {message[:300]}")
     ok = bool(result.get("loaded"))
     for name, check in result["pixels"].items():
-        figure = {k: v for k, v in check.items() if k != "ok"}
-        (key, value), = figure.items()
+        key, value = next((k, v) for k, v in check.items() if k not in ("ok", "error"))
         print(f"  {name}: {key} {100 * value:.2f} % -> {'draws' if check['ok'] else 'EMPTY'}")
         ok &= check["ok"]
     return ok
