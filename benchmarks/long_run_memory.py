@@ -3,14 +3,18 @@ another in one worker process.
 
     nice -n 10 python benchmarks/long_run_memory.py [--durations 30 300 3600]
         [--baseline SOURCE_TREE] [--baseline-durations 30 300] [--jobs 6]
-        [--case replay|emulate-device] [--source SOURCE_TREE]
+        [--case replay|emulate-device|recording] [--source SOURCE_TREE]
 
 Each duration is a synthetic replay (5 Hz tremor on three axes, the paper's rig and DC
 motors at 1 kHz, outputs at 250 Hz) with every output on: trajectory.csv, the Rerun
 recording saved, the figures and report.html. ``--case emulate-device`` runs instead the
 same input in emulate mode with the bundled viscous damper (coupled through the force
-sensor): the unsuppressed and the suppressed run, both emulate mode. Each runs in a
-fresh process, which prints its peak resident memory (``ru_maxrss``), wall time, the
+sensor): the unsuppressed and the suppressed run, both emulate mode. ``--case recording``
+replays a recording instead: the same tremor read by a simulated IMU with gyroscope
+(rig.imu_model.simulate_imu, at 200 Hz), written once in our csv format by a process of
+its own, as long as the longest run and 10 s more; each run reads the part it needs, and
+fuses it (so the fusion's memory, which grows with the recording, is in the peak). Each
+runs in a fresh process, which prints its peak resident memory (``ru_maxrss``), wall time, the
 real-time factor (simulated seconds per wall second) and the sizes of what it wrote.
 ``--baseline`` runs the same scenario with another source tree of tremor-rig for
 ``--baseline-durations``, side by side (a folder holding ``rig/`` and ``rig_plugins/``:
@@ -58,6 +62,8 @@ document = {
                             "duration_s": duration, "rate_hz": 200}},
     "outputs": {"rerun": "save", "figures": True, "sample_hz": 250},
 }
+if sys.argv[2:3] == ["recording"]:
+    document["input"] = {"recording": {"path": sys.argv[3], "format": "csv"}}
 if sys.argv[2:] == ["emulate-device"]:
     document.update(mode="emulate", devices=[
         {"plugin": "viscous-damper", "params": {"damping_exfl_nms_per_rad": 0.1}}])
@@ -90,6 +96,20 @@ print(json.dumps({
     "trajectory_mb": sizes.get("trajectory.csv", 0) / 1e6,
     "recording_mb": sizes.get("recording.rrd", 0) / 1e6,
     "report_kb": sizes.get("report.html", 0) / 1e3, "figures_kb": figures / 1e3}))
+"""
+
+_RECORDING = _SOURCE + r"""
+import sys
+import numpy as np
+from rig.imu import write_csv
+from rig.imu_model import simulate_imu
+from rig.signals import TremorSettings, synthetic_tremor
+
+motion = synthetic_tremor(TremorSettings(duration_s=float(sys.argv[1]), rate_hz=200.0,
+                                         frequency_hz=5.0, amplitude_deg=(2.0, 4.0, 3.0)),
+                          seed=1)
+write_csv(simulate_imu(motion, seed=1), sys.argv[2])
+print(sys.argv[2])
 """
 
 _JOBS = _SOURCE + r"""
@@ -178,7 +198,8 @@ def _row(label: str, figures: dict) -> str:
             f"{figures['report_kb']:>7.1f} {figures['figures_kb']:>8.0f}")
 
 
-def main() -> None:
+def main(scratch: str) -> None:
+    """The benchmark; ``scratch``: a temporary folder for the recording case's file."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--durations", type=float, nargs="*", default=[30.0, 300.0, 3600.0])
     parser.add_argument("--baseline", help="another tremor-rig source tree to compare with")
@@ -189,7 +210,8 @@ def main() -> None:
                         help="simulated seconds of each of those jobs")
     parser.add_argument("--jobs-rerun", nargs="+", choices=("save", "off"), default=["save"],
                         help="the jobs' outputs.rerun, one series of jobs each")
-    parser.add_argument("--case", choices=("replay", "emulate-device"), default="replay")
+    parser.add_argument("--case", choices=("replay", "emulate-device", "recording"),
+                        default="replay")
     parser.add_argument("--source", help="the source tree the rows marked 'this' import")
     parser.add_argument("--trace", action="store_true",
                         help="with --jobs: also trace Python's heap (slower)")
@@ -198,12 +220,18 @@ def main() -> None:
     print(f"{'code':<9} {'sim_s':>7} {'peak_MB':>9} {'wall_s':>8} {'RTF':>6} "
           f"{'csv_MB':>9} {'rrd_MB':>9} {'html_kB':>7} {'png_kB':>8}")
     rows = []
+    case = [options.case]
+    if options.case == "recording" and options.durations:
+        longest = max(options.durations) + 10.0
+        path = os.path.join(scratch, "imu.csv")
+        _run(_RECORDING, [str(longest), path], options.source)
+        case.append(path)
+        print(f"recording: {longest:g} s at 200 Hz, {os.path.getsize(path) / 1e6:.1f} MB")
     for duration in options.durations:
         if options.baseline and duration in options.baseline_durations:
-            before = json.loads(_run(_CHILD, [str(duration), options.case],
-                                     options.baseline))
+            before = json.loads(_run(_CHILD, [str(duration), *case], options.baseline))
             print(_row("baseline", before), flush=True)
-        figures = json.loads(_run(_CHILD, [str(duration), options.case], options.source))
+        figures = json.loads(_run(_CHILD, [str(duration), *case], options.source))
         rows.append(figures)
         print(_row("this", figures), flush=True)
         if options.baseline and duration in options.baseline_durations:
@@ -227,5 +255,5 @@ def main() -> None:
                 _jobs_report(f"{label} rerun={rerun}", rows)
 
 if __name__ == "__main__":
-    with tempfile.TemporaryDirectory():
-        main()
+    with tempfile.TemporaryDirectory() as scratch:
+        main(scratch)
