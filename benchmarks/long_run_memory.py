@@ -12,8 +12,10 @@ same input in emulate mode with the bundled viscous damper (coupled through the 
 sensor): the unsuppressed and the suppressed run, both emulate mode. ``--case recording``
 replays a recording instead: the same tremor read by a simulated IMU with gyroscope
 (rig.imu_model.simulate_imu, at 200 Hz), written once in our csv format by a process of
-its own, as long as the longest run and 10 s more; each run reads the part it needs, and
-fuses it (so the fusion's memory, which grows with the recording, is in the peak). Each
+its own, as long as the longest run and 10 s more; each run reads the part it needs,
+fuses it (so the fusion's memory, which grows with the recording, is in the peak) and
+replays its tremor band (``motion: tremor``: over an hour the heading about gravity, which
+the accelerometer cannot observe, drifts out of the rig's reach). Each
 runs in a fresh process, which prints its peak resident memory (``ru_maxrss``), wall time, the
 real-time factor (simulated seconds per wall second) and the sizes of what it wrote.
 ``--baseline`` runs the same scenario with another source tree of tremor-rig for
@@ -63,7 +65,10 @@ document = {
     "outputs": {"rerun": "save", "figures": True, "sample_hz": 250},
 }
 if sys.argv[2:3] == ["recording"]:
-    document["input"] = {"recording": {"path": sys.argv[3], "format": "csv"}}
+    # the tremor band: over an hour the heading, which gravity does not observe, drifts
+    # out of the rig's reach (the run refuses it and says so)
+    document["input"] = {"recording": {"path": sys.argv[3], "format": "csv",
+                                       "motion": "tremor"}}
 if sys.argv[2:] == ["emulate-device"]:
     document.update(mode="emulate", devices=[
         {"plugin": "viscous-damper", "params": {"damping_exfl_nms_per_rad": 0.1}}])
