@@ -2,12 +2,17 @@
 
     nice -n 5 python benchmarks/fusion_memory.py [--hours 0.1 0.5 1] [--rate-hz 100]
         [--baseline SOURCE_TREE] [--baseline-hours 0.1 0.5 1] [--source SOURCE_TREE]
+        [--path kalman|orientation]
 
 Each duration is a synthetic recording with a gyroscope (a 5 Hz, 0.05 rad tilt about one
 axis, white noise on both sensors, seeded) fused by ``rig.fusion.fuse_with_report`` with
 the default settings for it (``KalmanSettings.tuned()``: RTS smoothing, the lever arm,
-six refinement passes at most). Each runs in a fresh process, which first fuses a 60 s
-recording (imports, numba's cache) and makes the recording, then prints the resident
+six refinement passes at most): the path of a recording without a gyroscope, or with
+``input.recording.kalman`` set. ``--path orientation`` measures instead the default path of
+a recording with a gyroscope, ``rig.orientation.orientation_wrist_motion`` (x-io's Fusion
+AHRS, the robust average orientation as neutral). Each runs in a fresh process, which
+first fuses a 60 s recording (imports, numba's cache) and makes the recording, then
+prints the resident
 memory before the fusion (``VmRSS``), its peak during it (``VmHWM``, reset through
 ``/proc/self/clear_refs`` just before, so numba's compilation or the warm-up do not hide
 it) and the fusion's CPU time.
@@ -41,6 +46,7 @@ import numpy as np
 import rig
 from rig.fusion import fuse_with_report
 from rig.imu import ImuRecording
+from rig.orientation import orientation_wrist_motion
 
 def recording(n, hz):
     t = np.arange(n) / hz
@@ -61,13 +67,14 @@ def status_bytes(field):
                 return int(line.split()[1]) * 1024
 
 hours, hz, out = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
-fuse_with_report(recording(int(60 * hz), hz))
+fuse = orientation_wrist_motion if sys.argv[4] == "orientation" else fuse_with_report
+fuse(recording(int(60 * hz), hz))
 record = recording(int(round(hours * 3600 * hz)), hz)
 with open("/proc/self/clear_refs", "w") as clear:  # the peak from here on (Linux >= 4.0)
     clear.write("5")
 start = status_bytes("VmRSS")
 cpu = time.process_time()
-motion, report = fuse_with_report(record)
+motion, report = fuse(record)
 cpu = time.process_time() - cpu
 peak = status_bytes("VmHWM")
 np.save(out, motion.as_array())
@@ -84,12 +91,13 @@ def _additions_s() -> float:
     return time.process_time() - start
 
 
-def _measure(hours: float, rate_hz: float, source: str | None, out: str) -> dict:
+def _measure(hours: float, rate_hz: float, source: str | None, out: str, path: str
+             ) -> dict:
     env = dict(os.environ)
     if source:
         env["TREMOR_RIG_SOURCE"] = os.path.abspath(source)
     process = subprocess.run(
-        [sys.executable, "-c", _CHILD, str(hours), str(rate_hz), out],
+        [sys.executable, "-c", _CHILD, str(hours), str(rate_hz), out, path],
         capture_output=True, text=True, env=env, check=False,
     )
     if process.returncode != 0:
@@ -119,8 +127,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--baseline", help="another source tree, run side by side")
     parser.add_argument("--baseline-hours", type=float, nargs="+")
     parser.add_argument("--source", help="the source tree of the rows marked 'this'")
+    parser.add_argument("--path", choices=("kalman", "orientation"), default="kalman",
+                        help="the per-axis Kalman fusion, or the orientation filter")
     args = parser.parse_args(argv)
-    print(f"10^7 additions in Python: {_additions_s():.2f} s CPU", flush=True)
+    print(f"10^7 additions in Python: {_additions_s():.2f} s CPU; path: {args.path}",
+          flush=True)
     print(f"{'tree':9s} {'duration':>8s} {'samples':>10s} {'start':>12s} {'peak':>12s} "
           f"{'per sample':>10s} {'CPU':>11s}", flush=True)
     trees = [("this", args.source, args.hours)]
@@ -133,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
                 if hours not in hs:
                     continue
                 out = os.path.join(folder, f"{label}-{hours}.npy")
-                result = _measure(hours, args.rate_hz, source, out)
+                result = _measure(hours, args.rate_hz, source, out, args.path)
                 results[label].append((hours, result))
                 print(_row(label, hours, result), flush=True)
             if args.baseline and all(hours in hs for _, _, hs in trees):
