@@ -17,8 +17,8 @@ Repeats are interleaved; the best of each is kept. Target: >= 10x real time.
 
 ``--baseline`` measures another source tree of tremor-rig the same way, in child
 processes that alternate with this tree's, ``--rounds`` times each (a folder holding
-``rig/``, ``rig_plugins/`` and ``benchmarks/``: ``git archive main rig plugins benchmarks
-| tar -x -C DIR && ln -s plugins DIR/rig_plugins``), and prints both trees' emulate /
+``rig/``, ``plugins/`` and ``benchmarks/``, e.g. ``git archive COMMIT rig plugins
+benchmarks | tar -x -C DIR``), and prints both trees' emulate /
 replay ratios side by side (the best of each tree's rounds).
 """
 
@@ -26,12 +26,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from source_tree import PREAMBLE
 
 from rig.bundled import SCENARIOS_DIR
 from rig.emulate import simulate_with_devices
@@ -99,23 +101,21 @@ def measure(duration_s: float = 5.0,
                    duration_s / walls[name]) for name in SCENARIOS}
 
 
-_CHILD = r"""
-import json, os, sys
-source = sys.argv[1]
-sys.meta_path = [f for f in sys.meta_path if "editable" not in repr(f)]
-sys.path.insert(0, source)
-sys.path.insert(0, os.path.join(source, "benchmarks"))
+_CHILD = PREAMBLE + r"""
+import json
+sys.path.insert(1, os.path.join(os.environ["TREMOR_RIG_SOURCE"], "benchmarks"))
 import rig
 import emulate_realtime
-factors = emulate_realtime.measure(float(sys.argv[2]), int(sys.argv[3]))
+factors = emulate_realtime.measure(float(sys.argv[1]), int(sys.argv[2]))
 print(json.dumps({"rig": os.path.dirname(rig.__file__), "factors": factors}))
 """
 
 
 def _measure_tree(source: str, duration_s: float, repeats: int) -> dict:
     """measure() in a child process importing rig (and its plug-ins) from ``source``."""
-    done = subprocess.run([sys.executable, "-c", _CHILD, source, str(duration_s),
-                           str(repeats)], stdout=subprocess.PIPE, text=True, check=True)
+    done = subprocess.run([sys.executable, "-c", _CHILD, str(duration_s), str(repeats)],
+                          stdout=subprocess.PIPE, text=True, check=True,
+                          env={**os.environ, "TREMOR_RIG_SOURCE": source})
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 

@@ -1,4 +1,4 @@
-"""Peak memory and CPU time of the IMU fusion against the recording's duration (issue 21).
+"""Peak memory and CPU time of the IMU fusion against the recording's duration.
 
     nice -n 5 python benchmarks/fusion_memory.py [--hours 0.1 0.5 1] [--rate-hz 100]
         [--baseline SOURCE_TREE] [--baseline-hours 0.1 0.5 1] [--source SOURCE_TREE]
@@ -36,11 +36,9 @@ import sys
 import tempfile
 import time
 
-_CHILD = r"""
-import os, sys
-if os.environ.get("TREMOR_RIG_SOURCE"):  # another tree: past the editable install's finder
-    sys.meta_path = [f for f in sys.meta_path if "editable" not in repr(f)]
-    sys.path.insert(0, os.environ["TREMOR_RIG_SOURCE"])
+from source_tree import PREAMBLE
+
+_CHILD = PREAMBLE + r"""
 import json, time
 import numpy as np
 import rig

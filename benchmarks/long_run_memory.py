@@ -41,11 +41,9 @@ import subprocess
 import sys
 import tempfile
 
-_SOURCE = r"""
-import os, sys
-if os.environ.get("TREMOR_RIG_SOURCE"):  # another tree: past the editable install's finder
-    sys.meta_path = [f for f in sys.meta_path if "editable" not in repr(f)]
-    sys.path.insert(0, os.environ["TREMOR_RIG_SOURCE"])
+from source_tree import PREAMBLE
+
+_SOURCE = PREAMBLE + r"""
 import rig
 print(f"  rig from {os.path.dirname(rig.__file__)}", file=sys.stderr, flush=True)
 """
