@@ -1,4 +1,4 @@
-"""Does the Rerun web viewer draw a recording.rrd, and at what cost (issue 21).
+"""Does the Rerun web viewer draw a recording.rrd, and at what cost.
 
     nice -n 10 python benchmarks/rrd_render.py RECORDING.rrd [--png OUT.png] [--json OUT.json]
 
@@ -26,7 +26,9 @@ Printed: the time to load (page opened to loaded), the time the file's transfer 
 viewer's ``sim_time`` range, each view's reports (what it failed to draw), the browser's
 peak resident memory (every process of its own profile directory, summed, and its largest
 process alone: the tab's), and each region's figure with its verdict. Exit status 1 if a
-check fails, 2 if the recording did not load within ``--timeout``.
+check fails, 2 if the recording did not load within ``--timeout``. The viewer's own server
+(``rr.serve_web_viewer``) has no stop: it stays open until the process ends, one more for
+each `render` call.
 """
 
 from __future__ import annotations
@@ -252,6 +254,17 @@ def _point(size: tuple[int, int], at: tuple[float, float]) -> tuple[float, float
     return at[0] * size[0], at[1] * size[1]
 
 
+
+def console_errors(messages: list[str]) -> list[str]:
+    """The browser console's errors, less the requests off this machine that the page
+    makes and the script refuses (fonts, an update check, analytics): every uncaught page
+    error, and every console error that is not a refused request."""
+    return [message for message in messages
+            if message.startswith("pageerror")
+            or (message.startswith("error") and "ERR_FAILED" not in message
+                and "Failed to fetch" not in message)]
+
+
 def render(path: Path, png: Path, *, timeout_s: float = 3600.0, poll_s: float = 5.0,
            size: tuple[int, int] = SIZE, load_size: tuple[int, int] = LOAD_SIZE, log=print) -> dict:
     """Open ``path`` in the web viewer, wait until it has loaded, screenshot it to ``png``
@@ -326,6 +339,7 @@ def render(path: Path, png: Path, *, timeout_s: float = 3600.0, poll_s: float = 
     finally:
         memory.running = False
         files.shutdown()
+        files.server_close()
         shutil.rmtree(profile, ignore_errors=True)
     result["browser_peak_mb"] = memory.total / 2**20
     result["tab_peak_mb"] = memory.largest / 2**20
@@ -354,8 +368,7 @@ def _report(result: dict) -> bool:
     print(f"  browser peak resident memory {result['browser_peak_mb']:.0f} MB in all its "
           f"processes, {result['tab_peak_mb']:.0f} MB its largest")
     print(f"  views reporting a problem: {result['view_reports'] or 'none'}")
-    errors = [m for m in result["console"] if m.startswith(("error", "pageerror"))
-              and "ERR_FAILED" not in m and "Failed to fetch" not in m]
+    errors = console_errors(result["console"])
     print(f"  console: {len(result['console'])} warnings and errors, {len(errors)} of them "
           "errors other than the refused requests off this machine")
     for message in errors[:10]:

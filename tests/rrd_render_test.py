@@ -61,10 +61,7 @@ def test_every_view_draws_the_data(rendered) -> None:
     result, _, _ = rendered
     failed = {name: check for name, check in result["pixels"].items() if not check["ok"]}
     assert not failed, failed
-    errors = [message for message in result["console"]
-              if message.startswith("pageerror")
-              or (message.startswith("error") and "ERR_FAILED" not in message
-                  and "Failed to fetch" not in message)]  # the refused requests off-machine
+    errors = rrd_render.console_errors(result["console"])
     assert errors == [], errors
 
 
