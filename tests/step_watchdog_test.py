@@ -113,6 +113,7 @@ def test_step_call_is_guarded_call_with_its_messages(watching: bool) -> None:
 
     from rig.plugins import step_call
 
+    handler_before = signal.getsignal(signal.SIGALRM)
     block = step_watchdog() if watching else contextlib.nullcontext()
     with block:
         assert step_call("quick", "wrench()", 0.3, 1.0, lambda a, b: a + b, 2, 5) == 7
@@ -140,4 +141,4 @@ def test_step_call_is_guarded_call_with_its_messages(watching: bool) -> None:
         worker.start()
         worker.join()
         assert found == [3]
-    assert signal.getsignal(signal.SIGALRM) is not None
+    assert signal.getsignal(signal.SIGALRM) is handler_before
