@@ -233,3 +233,50 @@ def test_watch_tremor_band_peak(fused_bundled):
         rate = np.gradient(motion.axis(name), motion.dt)
         assert 3.5 <= dominant_frequency(*power_spectrum(rate, motion.rate_hz),
                                          (3.0, 12.0)) <= 6.75
+
+
+def _lever_arm_by_whole_design(force, rates, accelerations, up, gravity, rotations, dt):
+    """The lever arm's least squares written out whole: the (3N, 3) design of
+    alpha x p + omega x (omega x p), column by column from np.cross, high-passed as the
+    fusion's, and lstsq with the fusion's rcond."""
+    import rig.fusion as fusion
+
+    sos = sps.butter(4, fusion._LEVER_ARM_BAND_HZ, btype="highpass", fs=1.0 / dt,
+                     output="sos")
+    columns = []
+    for unit in np.eye(3):
+        column = np.cross(accelerations, unit) + np.cross(rates, np.cross(rates, unit))
+        columns.append(sps.sosfiltfilt(sos, column, axis=0, padtype="even").reshape(-1))
+    target = sps.sosfiltfilt(sos, force - gravity * np.cross(up, rotations), axis=0,
+                             padtype="even").reshape(-1)
+    lever, *_ = np.linalg.lstsq(np.column_stack(columns), target, rcond=1e-3)
+    return lever
+
+
+@pytest.mark.parametrize("block_rows", [7, 1000, 65_536])
+def test_lever_arm_fit_in_blocks_is_the_whole_least_squares(block_rows, monkeypatch):
+    """The fit reduced to a QR factor in blocks of rows, one force component at a time,
+    recovers a known lever arm from exact data and equals the whole (3N, 3) least squares
+    on noisy data, for blocks much smaller than, about, and larger than the recording."""
+    import rig.fusion as fusion
+
+    monkeypatch.setattr(fusion, "_QR_ROWS", block_rows)
+    rng = np.random.default_rng(21)
+    n, dt = 5000, 0.01
+    t = np.arange(n) * dt
+    rates = np.column_stack([0.8 * np.sin(2 * np.pi * f * t + phase)
+                             for f, phase in ((5.0, 0.1), (4.2, 1.3), (6.1, 2.0))])
+    accelerations = np.gradient(rates, dt, axis=0)
+    rotations = 0.02 * rng.standard_normal((n, 3))
+    up, gravity = np.array([0.0, 0.0, 1.0]), 9.81
+    lever = np.array([0.012, -0.03, 0.06])
+    exact = (np.cross(accelerations, lever) + np.cross(rates, np.cross(rates, lever))
+             + gravity * np.cross(up, rotations))
+    found = fusion._fit_lever_arm(exact, rates, accelerations, up, gravity, rotations, dt)
+    assert np.allclose(found, lever, rtol=0, atol=1e-9)
+    noisy = exact + 0.3 * rng.standard_normal((n, 3))
+    found = fusion._fit_lever_arm(noisy, rates, accelerations, up, gravity, rotations, dt)
+    whole = _lever_arm_by_whole_design(noisy, rates, accelerations, up, gravity, rotations,
+                                       dt)
+    assert np.allclose(found, whole, rtol=1e-10, atol=1e-12)
+    assert not np.allclose(whole, lever, rtol=0, atol=1e-6)  # the noise moved it
