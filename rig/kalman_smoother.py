@@ -79,7 +79,12 @@ def settling_step(p0: np.ndarray, f: np.ndarray, q: np.ndarray, r: float, n: int
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _run(z, u, x0, p0, f, b, q, r, smooth, states, gains):
+def _run(z: np.ndarray, u: np.ndarray, x0: np.ndarray, p0: np.ndarray, f: np.ndarray,
+         b: np.ndarray, q: np.ndarray, r: float, smooth: bool, states: np.ndarray,
+         gains: np.ndarray) -> None:
+    """The filter forward (paper eqs. 22-24: predict with F, B u[k], Q; update with z[k],
+    Joseph form) into ``states`` (N, 2), keeping the smoother's gains of the first
+    ``len(gains)`` steps; then, with ``smooth``, the RTS smoother backward in place."""
     p = p0.copy()
     x0_, x1_ = x0[0], x0[1]
     n = z.size
