@@ -119,7 +119,6 @@ def simulate(
     angles_at, rates_at = _RECORDED["servo_angles"], _RECORDED["servo_rates"]
     if loaded:
         j_inverse = _jacobian_inverse(geometry, state)
-    j_transpose = None if j_inverse is None else j_inverse.T  # (a view, kept per refresh)
     for k in range(steps):
         if before_step is not None:
             before_step(k, state)
@@ -132,15 +131,13 @@ def simulate(
             drive.set_mass_matrix(mass)
             if j_inverse is not None:
                 j_inverse = _jacobian_inverse(geometry, state)
-                j_transpose = j_inverse.T
         if j_inverse is not None or world.tool_loaded:
             # what is pushed on the tool this step enters the drive's implicit step as a
             # load on the horns, J^-T [F; M] (the virtual work of the wrench)
             if j_inverse is None:
                 drive.carry_load()
                 j_inverse = _jacobian_inverse(geometry, state)
-                j_transpose = j_inverse.T
-            drive.horn_load = j_transpose @ world.tool_load
+            drive.horn_load = j_inverse.T @ world.tool_load
             if wants_feedforward:
                 static = dynamics.static_servo_torques(
                     geometry, state.platform_pose, gravity, state.servo_angles, world.payload
