@@ -11,8 +11,8 @@ recording saved, the figures and report.html. ``--case emulate-device`` runs ins
 same input in emulate mode with the bundled viscous damper (coupled through the force
 sensor): the unsuppressed and the suppressed run, both emulate mode. ``--case recording``
 replays a recording instead: the same tremor read by a simulated IMU with gyroscope
-(rig.imu_model.simulate_imu, at 200 Hz), written once in our csv format by a process of
-its own, as long as the longest run and 10 s more; each run reads the part it needs,
+(benchmarks/tremor_recording.py, at 200 Hz), written once in our csv format by a process
+of its own, as long as the longest run and 10 s more; each run reads the part it needs,
 fuses it (so the fusion's memory, which grows with the recording, is in the peak) and
 replays its tremor band (``motion: tremor``: over an hour the heading about gravity, which
 the accelerometer cannot observe, drifts out of the rig's reach). Each
@@ -40,6 +40,7 @@ import os
 import subprocess
 import sys
 import tempfile
+from pathlib import Path
 
 from source_tree import PREAMBLE
 
@@ -101,18 +102,11 @@ print(json.dumps({
     "report_kb": sizes.get("report.html", 0) / 1e3, "figures_kb": figures / 1e3}))
 """
 
-_RECORDING = _SOURCE + r"""
-import sys
-import numpy as np
-from rig.imu import write_csv
-from rig.imu_model import simulate_imu
-from rig.signals import TremorSettings, synthetic_tremor
-
-motion = synthetic_tremor(TremorSettings(duration_s=float(sys.argv[1]), rate_hz=200.0,
-                                         frequency_hz=5.0, amplitude_deg=(2.0, 4.0, 3.0)),
-                          seed=1)
-write_csv(simulate_imu(motion, seed=1), sys.argv[2])
-print(sys.argv[2])
+_RECORDING = _SOURCE + f"""
+sys.path.insert(1, {str(Path(__file__).resolve().parent)!r})  # this folder's helper
+""" + r"""
+from tremor_recording import write_tremor_recording
+print(write_tremor_recording(sys.argv[2], float(sys.argv[1])))
 """
 
 _JOBS = _SOURCE + r"""
