@@ -5,11 +5,14 @@
 The long-run benchmark's recording (``long_run_memory.py --case recording``,
 benchmarks/tremor_recording.py): 5 Hz synthetic tremor of 2, 4 and 3 deg (abad, exfl,
 supr) read by a simulated IMU with a gyroscope at 200 Hz, no bias, no noise, written once
-in our csv format. For each duration a scenario reading that file is built as a run builds its
-input (rig.scenario_objects.build_input: the default quaternion orientation path), with
-the whole motion and with ``motion: tremor``; printed per axis is the largest angle from
-neutral, beside the true motion's over the same samples. The axis about gravity (abad
-here) is the heading, which the accelerometer does not observe.
+in our csv format, as long as the longest duration and 10 s more (the tremor's slow
+amplitude and frequency drifts are drawn over that length, so the figures of a duration
+depend on the longest one asked for). For each duration a scenario reading that file is
+built as a run builds its input (rig.scenario_objects.build_input: the default
+quaternion orientation path), with the whole motion and with ``motion: tremor``; printed
+per axis is the largest angle from neutral, beside the true motion's over the same
+samples. The axis about gravity (abad here) is the heading, which the accelerometer does
+not observe.
 """
 
 from __future__ import annotations
