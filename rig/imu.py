@@ -300,10 +300,14 @@ def load_csv(
         names = (_CSV_TIME, *_CSV_ACC, *(_CSV_GYRO if with_gyro else ()))
         fast = _read_columnar(path, names, len(header), _window(policy))
         if fast is not None and (with_gyro or not any(n in header for n in _CSV_GYRO)):
-            table = np.column_stack(fast)
-            t = table[:, 0] - table[0, 0]
+            # the (N, 3) arrays straight from the columns, each column dropped once used,
+            # and handed over in a list that _finish empties: no (N, 7) table beside them
+            samples = [fast[0] - fast[0][0], np.column_stack(fast[1:4])]
+            del fast[:4]
+            samples.append(np.column_stack(fast) if with_gyro else None)
+            del fast
             return _finish(
-                where, "csv", t, table[:, 1:4], table[:, 4:7] if with_gyro else None,
+                where, "csv", samples, None, None,
                 names[0], names[1:4], max_gap_periods, "m/s^2",
                 names[4:7] if with_gyro else None, policy=policy, report=report,
             )
@@ -519,7 +523,11 @@ def _read_columnar(
                         store.append(column)
     except (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowKeyError, OSError, ValueError):
         return None
-    out = [np.concatenate(store) if store else np.empty(0) for store in kept]
+    out = []
+    for store in kept:  # each column's blocks dropped once joined
+        out.append(np.concatenate(store) if store else np.empty(0))
+        store.clear()
+    pa.default_memory_pool().release_unused()  # the reader's blocks back to the system
     if not out[0].size:
         return None
     return out
@@ -528,8 +536,8 @@ def _read_columnar(
 def _finish(
     where: str,
     format: str,
-    t: np.ndarray,
-    acc: np.ndarray,
+    t: np.ndarray | list[np.ndarray | None],
+    acc: np.ndarray | None,
     gyro: np.ndarray | None,
     time_name: str,
     acc_names: Sequence[str],
@@ -545,19 +553,26 @@ def _finish(
 
     ``first_row`` is the file row number of the first sample, for messages; ``policy``
     (default: a legacy one bridging gaps up to ``max_gap_periods``) says what to do with
-    gaps, glitches, units and the window; findings go into ``report``.
+    gaps, glitches, units and the window; findings go into ``report``. ``t`` may be the
+    list ``[t, acc, gyro]`` (``acc`` and ``gyro`` then None), which is emptied, so that
+    each array is freed as soon as its next version is made.
     """
+    if isinstance(t, list):
+        samples = t
+        t, acc, gyro = samples
+        samples.clear()
     legacy = policy is None
     policy = policy or RecordingPolicy()
     report = {} if report is None else report
-    channels = {time_name: t[:, None], **{n: acc[:, [i]] for i, n in enumerate(acc_names)}}
+    channels = [(time_name, t), *((n, acc[:, i]) for i, n in enumerate(acc_names))]
     if gyro is not None and gyro_names is not None:
-        channels.update({n: gyro[:, [i]] for i, n in enumerate(gyro_names)})
-    for name, values in channels.items():
-        bad = np.flatnonzero(~np.isfinite(values[:, 0]))
+        channels.extend((n, gyro[:, i]) for i, n in enumerate(gyro_names))
+    for name, values in channels:
+        bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
-            kind = "NaN" if np.isnan(values[bad[0], 0]) else "non-finite value"
+            kind = "NaN" if np.isnan(values[bad[0]]) else "non-finite value"
             raise RecordingError(f"{where}: {kind} in column {name}, row {bad[0] + first_row}")
+    del channels
     if t.size < 2:
         raise RecordingError(f"{where}: too short ({t.size} sample); need at least 2 s")
     if policy.window_s is not None:
@@ -570,8 +585,12 @@ def _finish(
                 f"(the recording spans {elapsed[-1]:.4g} s)"
             )
         first_row += int(inside[0])
+        if inside[-1] - inside[0] + 1 == inside.size:  # one stretch: views, not copies
+            inside = slice(int(inside[0]), int(inside[-1]) + 1)
+        del elapsed
         t, acc = t[inside], acc[inside]
         gyro = None if gyro is None else gyro[inside]
+        del inside
         report["window_s"] = [float(start), float(stop)]
     steps = np.diff(t)
     back = np.flatnonzero(steps <= 0)
@@ -587,6 +606,7 @@ def _finish(
             f"({t[k] - t[0]:.6g} s after {t[k - 1] - t[0]:.6g} s, counted from the first sample)"
         )
     period = float(np.median(steps))
+    del steps, back
     rate = 1.0 / period
     if not RATE_RANGE_HZ[0] <= rate <= RATE_RANGE_HZ[1]:
         raise RecordingError(
@@ -601,13 +621,15 @@ def _finish(
         )
     # units
     factor, acc_used, acc_stated = unit_factor("acc", acc_unit, policy)
-    acc = acc * factor
+    if factor != 1.0:  # x * 1.0 is x: no copy of it
+        acc = acc * factor
     gravity_g = check_acc_unit(where, acc, acc_used, acc_stated)
     units: dict[str, Any] = {"acc": acc_used, "acc_stated": acc_stated,
                              "median_gravity_g": gravity_g}
     if gyro is not None:
         factor, gyro_used, gyro_stated = unit_factor("gyro", gyro_unit, policy)
-        gyro = gyro * factor
+        if factor != 1.0:
+            gyro = gyro * factor
         units.update(gyro=gyro_used, gyro_stated=gyro_stated,
                      gyro_p999_radps=check_gyro_unit(where, gyro, gyro_used, gyro_stated))
     report["units"] = units
@@ -674,17 +696,13 @@ def _finish(
     grid = np.arange(n) / rate
     relative = t - t[0]
 
-    def resample(values: np.ndarray) -> np.ndarray:
-        return np.column_stack([np.interp(grid, relative, values[:, i]) for i in range(3)])
-
-    return ImuRecording(
-        t=grid,
-        acc=resample(acc),
-        gyro=None if gyro is None else resample(gyro),
-        rate_hz=rate,
-        source=where,
-        format=format,
-    )
+    del rows, glitch_channels, mask
+    t = grid  # each array replaced by its resampled one as it is made
+    acc = np.column_stack([np.interp(grid, relative, acc[:, i]) for i in range(3)])
+    if gyro is not None:
+        gyro = np.column_stack([np.interp(grid, relative, gyro[:, i]) for i in range(3)])
+    del relative
+    return ImuRecording(t=grid, acc=acc, gyro=gyro, rate_hz=rate, source=where, format=format)
 
 
 # --------------------------------------------------------------------------- axis mapping

@@ -32,6 +32,7 @@ the gyroscope's bias; slow drift lands in the voluntary band, not in the tremor 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Literal
 
@@ -59,6 +60,8 @@ ORIENTATION_FILTERS: tuple[str, ...] = ("imufusion", "ahrs")
 _GIMBAL_WARNING_DEG = 80.0
 _WEISZFELD_ITERATIONS = 30
 _WEISZFELD_FLOOR_RAD = 1e-4
+_BLOCK = 65_536
+"""Samples a block of the filter and of the per-sample rotations (a few MB each)."""
 
 
 @dataclass(frozen=True)
@@ -134,27 +137,28 @@ def _initial_tilt(acc: np.ndarray, rate_hz: float) -> Rotation:
     return rotation
 
 
-def sensor_orientation(recording: ImuRecording, settings: OrientationSettings) -> Rotation:
-    """Sensor-to-earth orientation at every sample (earth z up, heading from 0).
-
-    Raises
-    ------
-    RecordingError
-        If the recording has no gyroscope.
-    """
+def _require_gyro(recording: ImuRecording) -> None:
     if recording.gyro is None:
         raise RecordingError(
             f"{recording.source}: the orientation filter needs a gyroscope; "
             "an accelerometer-only recording gives tilt from gravity"
         )
+
+
+def _filter_blocks(recording: ImuRecording, settings: OrientationSettings
+                   ) -> Iterator[tuple[int, np.ndarray]]:
+    """The filter's sensor-to-earth quaternions (w, x, y, z), as (first sample, (B, 4)
+    block) pairs in order: Fusion's a `_BLOCK` samples at a time (its inputs converted a
+    block at a time too), Madgwick's in one block."""
+    _require_gyro(recording)
     start = _initial_tilt(recording.acc, recording.rate_hz)
-    acc_g = recording.acc / STANDARD_GRAVITY
     # Both filters integrate the rate given at step k over (t_{k-1}, t_k]: give them that
     # step's mean rate (a sample's rate there would put the orientation half a sample
-    # late, 9 deg of phase at 5 Hz and 100 Hz).
+    # late, 9 deg of phase at 5 Hz and 100 Hz). Made first, while nothing else is held:
+    # its quintic spline is the path's largest temporary.
     step_rates = _step_rates(recording.gyro, recording.dt)
-    gyro_degps = np.degrees(step_rates)
     gain = settings.resolved_gain
+    x, y, z, w = start.as_quat()
     if settings.filter == "imufusion":
         import imufusion
 
@@ -164,21 +168,51 @@ def sensor_orientation(recording: ImuRecording, settings: OrientationSettings) -
             gyroscope_range=4000.0, acceleration_rejection=90.0, magnetic_rejection=90.0,
             rejection_timeout=0))
         ahrs.set_sample_period(recording.dt)
-        x, y, z, w = start.as_quat()
         ahrs.set_quaternion(np.array([w, x, y, z]))
         ahrs.skip_startup()
-        quaternions = np.empty((recording.n_samples, 4))
-        for k in range(recording.n_samples):
-            ahrs.update_no_magnetometer(gyro_degps[k], acc_g[k])
-            quaternions[k] = ahrs.get_quaternion()
+        for first in range(0, recording.n_samples, _BLOCK):
+            last = min(first + _BLOCK, recording.n_samples)
+            gyro_degps = np.degrees(step_rates[first:last])
+            acc_g = recording.acc[first:last] / STANDARD_GRAVITY
+            quaternions = np.empty((last - first, 4))
+            for k in range(last - first):
+                ahrs.update_no_magnetometer(gyro_degps[k], acc_g[k])
+                quaternions[k] = ahrs.get_quaternion()
+            yield first, quaternions
     else:
         from ahrs.filters import Madgwick
 
-        x, y, z, w = start.as_quat()
-        quaternions = Madgwick(gyr=step_rates, acc=recording.acc,
-                               frequency=recording.rate_hz, gain=gain,
-                               q0=np.array([w, x, y, z])).Q
-    return Rotation.from_quat(quaternions[:, [1, 2, 3, 0]])  # (w, x, y, z) -> scipy
+        yield 0, Madgwick(gyr=step_rates, acc=recording.acc, frequency=recording.rate_hz,
+                          gain=gain, q0=np.array([w, x, y, z])).Q
+
+
+def sensor_orientation(recording: ImuRecording, settings: OrientationSettings) -> Rotation:
+    """Sensor-to-earth orientation at every sample (earth z up, heading from 0).
+
+    Raises
+    ------
+    RecordingError
+        If the recording has no gyroscope.
+    """
+    quaternions = np.empty((recording.n_samples, 4))
+    for first, block in _filter_blocks(recording, settings):
+        quaternions[first:first + len(block)] = block[:, [1, 2, 3, 0]]  # (w, x, y, z)
+    return Rotation.from_quat(quaternions)
+
+
+def _hand_quaternions(recording: ImuRecording, mapping: AxisMapping,
+                      settings: OrientationSettings) -> np.ndarray:
+    """(N, 4) scipy quaternions (x, y, z, w) of `hand_orientation` (`sensor_orientation`,
+    mapped), made a filter block at a time: each sample's value is the whole path's,
+    without the whole sensor `Rotation` and its reordered copy."""
+    to_hand = Rotation.from_matrix(mapping.matrix().T)
+    hand = np.empty((recording.n_samples, 4))
+    for first, block in _filter_blocks(recording, settings):
+        for a in range(0, len(block), _BLOCK):
+            part = block[a:a + _BLOCK]
+            sensor = Rotation.from_quat(part[:, [1, 2, 3, 0]])  # (w, x, y, z) -> scipy
+            hand[first + a:first + a + len(part)] = (sensor * to_hand).as_quat()
+    return hand
 
 
 def hand_orientation(sensor: Rotation, mapping: AxisMapping) -> Rotation:
@@ -191,8 +225,11 @@ def neutral_orientation(hand: Rotation, rows: slice | None = None) -> Rotation:
     orientation weighted by 1 / its angle from the current estimate) of ``hand[rows]``."""
     sample = hand if rows is None else hand[rows]
     estimate = sample.mean()
+    distance = np.empty(len(sample))
     for _ in range(_WEISZFELD_ITERATIONS):
-        distance = (estimate.inv() * sample).magnitude()
+        inverse = estimate.inv()
+        for a in range(0, len(sample), _BLOCK):  # each sample's angle, a block at a time
+            distance[a:a + _BLOCK] = (inverse * sample[a:a + _BLOCK]).magnitude()
         weights = 1.0 / np.maximum(distance, _WEISZFELD_FLOOR_RAD)
         estimate = sample.mean(weights=weights)
     return estimate
@@ -222,7 +259,6 @@ def orientation_wrist_motion(
     """
     mapping = mapping or default_axis_mapping(recording.format)
     settings = settings or OrientationSettings()
-    hand = hand_orientation(sensor_orientation(recording, settings), mapping)
     rows = None
     if settings.neutral_s is not None:
         start, stop = settings.neutral_s
@@ -233,15 +269,29 @@ def orientation_wrist_motion(
                 f"lie within the recording's 0-{recording.duration:g} s, start < stop"
             )
         rows = slice(first, last)
-    neutral = neutral_orientation(hand, rows)
-    relative = neutral.inv() * hand
-    angles = decompose(relative)
+    _require_gyro(recording)
+    # the hand's quaternions are held once (32 B a sample); the Rotations over them share
+    # their memory, and everything per sample is made a block at a time
+    quaternions = _hand_quaternions(recording, mapping, settings)
+    hand = Rotation(quaternions, normalize=False, copy=False)
+    inverse = neutral_orientation(hand, rows).inv()
+    columns = [np.empty(recording.n_samples) for _ in AXES]
+    largest = 0.0
+    for a in range(0, recording.n_samples, _BLOCK):
+        relative = inverse * hand[a:a + _BLOCK]
+        supr_exfl_abad = relative.as_euler("ZYX")
+        for column, angle in zip(columns, supr_exfl_abad[:, ::-1].T, strict=True):
+            column[a:a + _BLOCK] = angle
+        largest = max(largest, float(relative.magnitude().max()))
+    del hand, quaternions, relative
+    columns[0] = np.unwrap(columns[0])
+    columns[2] = np.unwrap(columns[2])
     report = OrientationReport(
         filter=settings.filter,
         gain=settings.resolved_gain,
         neutral="window" if rows is not None else "robust average",
         neutral_window_s=settings.neutral_s,
-        largest_rotation_deg=float(np.degrees(relative.magnitude().max())),
-        closest_to_gimbal_lock_deg=float(90.0 - np.degrees(np.abs(angles[:, 1]).max())),
+        largest_rotation_deg=float(np.degrees(largest)),
+        closest_to_gimbal_lock_deg=float(90.0 - np.degrees(np.abs(columns[1]).max())),
     )
-    return WristMotion.from_array(recording.t, angles, AXES), report
+    return WristMotion(recording.t, *columns), report

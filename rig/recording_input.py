@@ -120,6 +120,7 @@ def recording_motion(
             "unobservable_axis": fusion.vertical_axis,
             "posture_tilt_deg": fusion.posture_tilt_deg,
         }
+    del recording  # the motion keeps the time grid it needs; the samples go now
     report["motion"] = spec.motion
     if spec.motion == "tremor":
         motion = tremor_band(motion)
@@ -127,8 +128,7 @@ def recording_motion(
             "band_hz": [TREMOR_BAND_HZ[0], min(TREMOR_BAND_HZ[1], 0.45 * motion.rate_hz)],
             "filter": "zero-phase Butterworth band-pass, order 4 each way (sosfiltfilt)",
         }
-    angles = motion.as_array(unavailable=0.0)
-    report["largest_angle_deg"] = {name: math.degrees(float(abs(angles[:, i]).max()))
-                                   for i, name in enumerate(("abad", "exfl", "supr"))
+    report["largest_angle_deg"] = {name: math.degrees(float(abs(motion.axis(name)).max()))
+                                   for name in ("abad", "exfl", "supr")
                                    if name in motion.available_axes}
     return motion, report
