@@ -322,11 +322,23 @@ def _spline(values: np.ndarray, dt: float):
 
 def _step_rates(rates: np.ndarray, dt: float) -> np.ndarray:
     """Mean rate over each step k-1 -> k, (N, M): the exact integral of a quintic spline
-    through the samples, divided by dt (the first step repeats the second)."""
-    t, spline = _spline(rates, dt)
-    integral = spline.antiderivative()(t)
+    through the samples, divided by dt (the first step repeats the second).
+
+    One column at a time: each column's spline is the one the (N, M) spline holds for it
+    (the same banded factorisation, solved for that right-hand side alone; bit for bit,
+    tests/orientation_blocks_test.py), and only one column's right-hand side and
+    coefficients sit beside the (16, N) banded system, which LAPACK's solver would
+    otherwise take as a Fortran-ordered copy of all M."""
+    columns = []
+    for column in range(rates.shape[1]):
+        t, spline = _spline(rates[:, column], dt)
+        integral = spline.antiderivative()(t)
+        del spline
+        columns.append(np.diff(integral) / dt)
+        del integral
     steps = np.empty_like(rates)
-    steps[1:] = np.diff(integral, axis=0) / dt
+    for column, values in enumerate(columns):
+        steps[1:, column] = values
     steps[0] = steps[1]
     return steps
 

@@ -194,8 +194,10 @@ def sensor_orientation(recording: ImuRecording, settings: OrientationSettings) -
     RecordingError
         If the recording has no gyroscope.
     """
-    quaternions = np.empty((recording.n_samples, 4))
+    quaternions = None
     for first, block in _filter_blocks(recording, settings):
+        if quaternions is None:
+            quaternions = np.empty((recording.n_samples, 4))
         quaternions[first:first + len(block)] = block[:, [1, 2, 3, 0]]  # (w, x, y, z)
     return Rotation.from_quat(quaternions)
 
@@ -206,12 +208,15 @@ def _hand_quaternions(recording: ImuRecording, mapping: AxisMapping,
     mapped), made a filter block at a time: each sample's value is the whole path's,
     without the whole sensor `Rotation` and its reordered copy."""
     to_hand = Rotation.from_matrix(mapping.matrix().T)
-    hand = np.empty((recording.n_samples, 4))
+    hand = None  # made once the filter's step rates, and their spline, are done
     for first, block in _filter_blocks(recording, settings):
+        if hand is None:
+            hand = np.empty((recording.n_samples, 4))
         for a in range(0, len(block), _BLOCK):
             part = block[a:a + _BLOCK]
             sensor = Rotation.from_quat(part[:, [1, 2, 3, 0]])  # (w, x, y, z) -> scipy
             hand[first + a:first + a + len(part)] = (sensor * to_hand).as_quat()
+    assert hand is not None  # the filter gives at least one block
     return hand
 
 
