@@ -17,42 +17,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 
-__all__ = ["SegmentableSpline", "natural_slopes"]
-
-_SOLVED_FROM = 4
-"""Knots from which `natural_slopes` is used (fewer: scipy's spline itself)."""
-
-
-def natural_slopes(knots: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """The slopes at the knots of ``CubicSpline(knots, values, bc_type="natural")``, bit
-    for bit: its tridiagonal system (second derivative 0 at both ends) built and solved
-    by the same operations as scipy 1.17's ``CubicSpline.__init__`` for 1-D values, so the
-    same numbers, without the spline's (4, n - 1) coefficients and the Hermite spline's
-    copies of the knots, values and slopes (about 170 bytes a knot at its peak, against
-    56 here). ``knots``: (n,) strictly increasing, n >= 4; ``values``: (n,), finite.
-    """
-    from scipy.linalg import solve_banded
-
-    n = knots.size
-    dx = np.diff(knots)
-    slope = np.diff(values) / dx
-    banded = np.zeros((3, n))
-    rhs = np.empty(n)
-    banded[1, 1:-1] = 2 * (dx[:-1] + dx[1:])  # the diagonal
-    banded[0, 2:] = dx[:-1]  # the upper diagonal
-    banded[-1, :-2] = dx[1:]  # the lower diagonal
-    rhs[1:-1] = 3 * (dx[1:] * slope[:-1] + dx[:-1] * slope[1:])
-    del slope
-    second = np.zeros(())  # the natural end condition: second derivative 0, as scipy's
-    banded[1, 0] = 2 * dx[0]
-    banded[0, 1] = dx[0]
-    rhs[0] = -0.5 * second * dx[0] ** 2 + 3 * (values[1] - values[0])
-    banded[1, -1] = 2 * dx[-1]
-    banded[-1, -2] = dx[-1]
-    rhs[-1] = 0.5 * second * dx[-1] ** 2 + 3 * (values[-1] - values[-2])
-    del dx
-    return solve_banded((1, 1), banded, rhs.reshape(n, -1), overwrite_ab=True,
-                        overwrite_b=True, check_finite=False).reshape(n)
+__all__ = ["SegmentableSpline"]
 
 
 class SegmentableSpline:
@@ -70,17 +35,11 @@ class SegmentableSpline:
     def __init__(self, knots: np.ndarray, values: np.ndarray) -> None:
         self.knots = np.ascontiguousarray(knots, dtype=float)
         self.values = np.ascontiguousarray(values, dtype=float)
-        if self.knots.size < _SOLVED_FROM:
-            whole = CubicSpline(self.knots, self.values, bc_type="natural", extrapolate=True)
-            # the slopes at knots 0..n-2 are the spline's linear coefficients (Hermite form)
-            self.slopes = whole.c[2].copy()
-            # the last interval's cubic, whose right-hand slope the coefficients do not hold
-            self.last_interval = whole.c[:, -1].copy()
-            return
-        slopes = natural_slopes(self.knots, self.values)
-        self.last_interval = CubicHermiteSpline(self.knots[-2:], self.values[-2:],
-                                                slopes[-2:]).c[:, 0].copy()
-        self.slopes = slopes[:-1]  # a view: the last knot's slope is in last_interval
+        whole = CubicSpline(self.knots, self.values, bc_type="natural", extrapolate=True)
+        # the slopes at knots 0..n-2 are the spline's linear coefficients (Hermite form)
+        self.slopes = whole.c[2].copy()
+        # the last interval's cubic, whose right-hand slope the coefficients do not hold
+        self.last_interval = whole.c[:, -1].copy()
 
     def __call__(self, query: np.ndarray) -> np.ndarray:
         """The spline at ``query`` (any order), equal to the whole spline's values."""
