@@ -1,7 +1,7 @@
 """Why is PyBullet's step slower inside emulate mode? Controlled variants, side by side.
 
     python benchmarks/emulate_step_slowdown.py [--scenario device_viscous_damper]
-        [--duration-s 2] [--rounds 4]
+        [--duration-s 2] [--rounds 4] [--variants LABEL ...]
 
 One process, one world. Each round runs, in turn, on the same world (reset between):
 
@@ -14,7 +14,9 @@ One process, one world. Each round runs, in turn, on the same world (reset betwe
 - ``replay``: the replay servo loop (rig.simulation) of the servo setpoints the first
   emulate run made;
 - ``replay + pushes``: the same, pushing on the tool each step what the emulate run
-  pushed (the same PyBullet calls with the same floats);
+  pushed (the same PyBullet calls with the same floats); ``replay + loads only``: the
+  same loads summed for the servo loop (``RigWorld._add_tool_load``, so the drive
+  carries them) without PyBullet's calls;
 - ``replay + glue``: the replay, with emulate mode's per-step work (the setpoint source
   of rig.emulate: the tool's readings, the devices' calls and loads, the virtual wrist
   and its IK) run before each step on a second world of its own, standing still, so that
@@ -147,6 +149,7 @@ def main() -> None:
     parser.add_argument("--scenario", default="device_viscous_damper")
     parser.add_argument("--duration-s", type=float, default=2.0)
     parser.add_argument("--rounds", type=int, default=4)
+    parser.add_argument("--variants", nargs="+", help="only these (replay always)")
     options = parser.parse_args()
     spent: list[float] = []
     step, clock, cpu = pybullet.stepSimulation, time.perf_counter, time.thread_time
@@ -212,6 +215,10 @@ def main() -> None:
             for force, torque, point in pushes[k * per_step:(k + 1) * per_step]:
                 push(force, torque, point)
 
+        def loads_only(k: int, state: object) -> None:
+            for force, torque, point in pushes[k * per_step:(k + 1) * per_step]:
+                world._add_tool_load(force, torque, point)
+
         def timers(k: int, state: object) -> None:
             for _ in range(2):
                 signal.setitimer(signal.ITIMER_REAL, 10.0)
@@ -251,12 +258,16 @@ def main() -> None:
             "emulate, gc off": emulate_gc_off,
             "replay": replay,
             "replay + pushes": lambda: replay(pushed),
+            "replay + loads only": lambda: replay(loads_only),
             "replay + 4 setitimer": lambda: replay(timers),
             "replay + glue": lambda: _watched(lambda: replay(glued)),
             "replay + glue + pushes": lambda: _watched(lambda: replay(both)),
             "replay + busy loop": lambda: replay(spin),
             "replay + clock wait": lambda: replay(wait),
         }
+        if options.variants:
+            variants = {label: run for label, run in variants.items()
+                        if label == "replay" or label in options.variants}
         loop: dict[str, list[float]] = {label: [] for label in variants}
         stepping: dict[str, list[float]] = {label: [] for label in variants}
         collections = dict.fromkeys(variants, 0.0)
