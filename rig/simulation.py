@@ -129,6 +129,10 @@ def simulate(
                 geometry, state.platform_pose, state.servo_angles, rotor, world.payload
             )
             drive.set_mass_matrix(mass)
+            if wants_feedforward:  # gravity's share, refreshed with the inertia
+                static = dynamics.static_servo_torques(
+                    geometry, state.platform_pose, gravity, state.servo_angles, world.payload
+                )
             if j_inverse is not None:
                 j_inverse = _jacobian_inverse(geometry, state)
         if j_inverse is not None or world.tool_loaded:
@@ -138,10 +142,6 @@ def simulate(
                 drive.carry_load()
                 j_inverse = _jacobian_inverse(geometry, state)
             drive.horn_load = j_inverse.T @ world.tool_load
-            if wants_feedforward:
-                static = dynamics.static_servo_torques(
-                    geometry, state.platform_pose, gravity, state.servo_angles, world.payload
-                )
         feedforward = static + mass @ accelerations[k] if wants_feedforward else None
         sensed = state.row
         torques = drive_torques(

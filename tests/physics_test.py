@@ -52,6 +52,34 @@ def test_holding_torques_equal_the_static_torques(gravity) -> None:
         assert np.abs(measured - expected).max() <= 0.05 * np.abs(expected).max()
 
 
+def _held(drive_of, loaded: bool = False) -> np.ndarray:
+    """Servo angles less their setpoints (rad) of a 0.6 s hold at home under gravity
+    ``flexion``."""
+    with RigWorld(GEOMETRY, WorldSettings(gravity="flexion")) as world:
+        record = simulate(world, drive_of(world.dt), _hold_trajectory(world, 0.6),
+                          loaded=loaded)
+    return record.servo_angles - record.setpoints
+
+
+def test_gravity_feed_forward_holds_home_without_the_sag_of_the_bare_loop() -> None:
+    """A drive that asks for feed-forward gets gravity's static torque: under the paper's
+    PID (Table 2) PyBullet's rig then holds home with a small fraction of the sag the
+    same loop shows carrying gravity by its error and integral alone after 0.6 s (a
+    regression once dropped gravity's share unless a device pushed on the tool)."""
+    bare = np.abs(_held(lambda dt: DCMotorDrive(dt, feedforward=False))[-1]).max()
+    fed = np.abs(_held(lambda dt: DCMotorDrive(dt, feedforward=True))[-1]).max()
+    assert bare > 0.01  # 0.038 rad, measured
+    assert fed < 0.1 * bare  # 0.0018 rad, measured
+
+
+def test_a_drive_carrying_no_load_follows_as_without_one() -> None:
+    """The servo loop's loaded path with a zero load on the tool gives the same motion
+    as the unloaded path, feed-forward included."""
+    for drive_of in (IdealDrive, lambda dt: DCMotorDrive(dt, feedforward=True)):
+        np.testing.assert_allclose(_held(drive_of, loaded=True), _held(drive_of),
+                                   rtol=0, atol=1e-12)
+
+
 def _potential_energy(pose: np.ndarray, angles: np.ndarray, gravity: np.ndarray) -> float:
     tips = kinematics.horn_tips(GEOMETRY, angles[None])[0]
     points = kinematics.platform_points(GEOMETRY, pose[None])[0]

@@ -5,10 +5,12 @@ made cheaper (issue 17: fewer PyBullet queries, no per-step bookkeeping arrays).
 three-axis tremor replayed by ``rig.simulation.simulate`` with the paper's continuous DC
 drive, the digital DC drive (tuned gains, one sample of delay), the ideal drive (with its
 gravity and inertia feed-forward), and the continuous drive carrying a load pushed on the
-tool every step (the drives' horn-load path), first simulated by main at e8a32cf. The loop
-must give the same numbers to 1e-9. Regenerate (only after a deliberate change of the
-physics) by running ``python tests/replay_loop_reference_test.py`` against the code whose
-results are the reference.
+tool every step (the drives' horn-load path), first simulated by main at e8a32cf. The ideal
+case was simulated again once gravity's static torque reached the feed-forward of a drive
+carrying no load (it had been left out since d434282); the other three cases kept their
+values bit for bit. The loop must give the same numbers to 1e-9. Regenerate (only after a
+deliberate change of the physics) by running ``PYTHONPATH=. python
+tests/replay_loop_reference_test.py`` against the code whose results are the reference.
 """
 
 from __future__ import annotations
