@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import csv
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -174,11 +174,14 @@ class ImuRecording:
 
 
 def load_recording_with_report(
-    path: str | Path, format: str, policy: RecordingPolicy | None = None
+    path: str | Path, format: str, policy: RecordingPolicy | None = None, *,
+    block_bytes: int | None = None,
 ) -> tuple[ImuRecording, dict[str, Any]]:
     """`load_recording` under a `RecordingPolicy` (gaps, glitches, units, window), also
     returning what was found and done: ``window_s``, ``units``, ``gaps`` (each bridged
     gap), ``glitches`` (each glitch sample), ``stretch_s`` (with ``gaps: longest``).
+    ``block_bytes``: the size of the blocks a window is read in (default 4 MiB; the
+    result does not depend on it).
 
     Raises
     ------
@@ -192,7 +195,7 @@ def load_recording_with_report(
         raise RecordingError(
             f"{path}: unknown recording format {format!r} (valid: {', '.join(FORMATS)})"
         )
-    recording = loaders[format](path, policy=policy, report=report)
+    recording = loaders[format](path, policy=policy, report=report, block_bytes=block_bytes)
     return recording, report
 
 
@@ -226,12 +229,19 @@ def load_recording(
 
 def load_pdkit(
     path: str | Path, *, max_gap_periods: float = 4.0, policy: RecordingPolicy | None = None,
-    report: dict[str, Any] | None = None,
+    report: dict[str, Any] | None = None, block_bytes: int | None = None,
 ) -> ImuRecording:
     """Load a PDkit / CloudUPDRS accelerometer CSV (ns, m/s^2, no gyroscope)."""
     where = str(path)
     names = ("timestamp_ns", "acc_x", "acc_y", "acc_z")
-    fast = _read_columnar(path, None, 5, _window(policy))
+    window = _window(policy)
+    if window is not None:
+        read = _read_window(path, None, 5, window, _pdkit_channels, block_bytes)
+        if read is not None:
+            return _finish(where, "pdkit", read.t, read.acc, None, names[0], names[1:4],
+                           max_gap_periods, "m/s^2", first_row=1, policy=policy,
+                           report=report, window_read=read)
+    fast = None if window is not None else _read_columnar(path, None, 5)
     if fast is not None:
         stamps = fast[0].astype(np.uint64, copy=False)
         _check_stamps(where, stamps, first_row=1)
@@ -267,12 +277,21 @@ def load_pdkit(
 
 def load_paradigma(
     path: str | Path, *, max_gap_periods: float = 4.0, policy: RecordingPolicy | None = None,
-    report: dict[str, Any] | None = None,
+    report: dict[str, Any] | None = None, block_bytes: int | None = None,
 ) -> ImuRecording:
     """Load a ParaDigMa-prepared IMU CSV (s, g, deg/s)."""
     where = str(path)
     names = ("t_s", *_PARADIGMA_ACC, *_PARADIGMA_GYRO)
-    fast = _read_columnar(path, names, None, _window(policy))
+    window = _window(policy)
+    if window is not None:
+        read = _read_window(path, names, None, window, _paradigma_channels, block_bytes)
+        if read is not None:
+            return _finish(
+                where, "paradigma", read.t, read.acc, read.gyro, names[0], names[1:4],
+                max_gap_periods, "g", names[4:7], policy=policy, report=report,
+                gyro_unit="deg/s", window_read=read,
+            )
+    fast = None if window is not None else _read_columnar(path, names, None)
     if fast is not None:
         table = np.column_stack(fast)
     else:
@@ -289,7 +308,7 @@ def load_paradigma(
 
 def load_csv(
     path: str | Path, *, max_gap_periods: float = 4.0, policy: RecordingPolicy | None = None,
-    report: dict[str, Any] | None = None,
+    report: dict[str, Any] | None = None, block_bytes: int | None = None,
 ) -> ImuRecording:
     """Load our own CSV format (s, m/s^2, optional rad/s)."""
     where = str(path)
@@ -298,8 +317,19 @@ def load_csv(
     if header is not None and set(header) <= set(known):
         with_gyro = all(name in header for name in _CSV_GYRO)
         names = (_CSV_TIME, *_CSV_ACC, *(_CSV_GYRO if with_gyro else ()))
-        fast = _read_columnar(path, names, len(header), _window(policy))
-        if fast is not None and (with_gyro or not any(n in header for n in _CSV_GYRO)):
+        complete = with_gyro or not any(n in header for n in _CSV_GYRO)
+        window = _window(policy)
+        if window is not None and complete:
+            read = _read_window(path, names, len(header), window, _csv_channels, block_bytes)
+            if read is not None:
+                return _finish(
+                    where, "csv", read.t, read.acc, read.gyro, names[0], names[1:4],
+                    max_gap_periods, "m/s^2", names[4:7] if with_gyro else None,
+                    policy=policy, report=report, window_read=read,
+                )
+        fast = (None if window is not None or not complete
+                else _read_columnar(path, names, len(header)))
+        if fast is not None:
             table = np.column_stack(fast)
             t = table[:, 0] - table[0, 0]
             return _finish(
@@ -425,6 +455,9 @@ def _numeric_columns(
 
 _MAX_INT64 = np.iinfo(np.int64).max
 _BLOCK_BYTES = 1 << 22
+_WINDOW_BLOCK_BYTES = 1 << 20
+"""A window is read in smaller blocks: reading stops sooner after it (never later than
+pyarrow's own streaming reader did with 4 MiB blocks, so no row it read is new)."""
 
 
 def _check_stamps(where: str, stamps: np.ndarray, first_row: int) -> None:
@@ -465,64 +498,216 @@ def _columnar_header(path: str | Path) -> list[str] | None:
 
 def _read_columnar(
     path: str | Path, names: Sequence[str] | None, width: int | None,
-    window: tuple[float, float] | None = None,
 ) -> list[np.ndarray] | None:
-    """Columns of a CSV file through pyarrow's streaming reader, or None whenever it
-    cannot read the file cleanly (the row-by-row reader then names the problem).
+    """Every row's columns of a CSV file through pyarrow's streaming reader, or None
+    whenever it cannot read the file cleanly (the row-by-row reader then names the problem).
 
     ``names`` None: a headerless pdkit file (timestamp as uint64 + three floats);
-    otherwise the named float columns. With ``window`` (s from the first sample) only the
-    rows inside it are kept, and reading stops after it: memory is one block plus the
-    window.
+    otherwise the named float columns.
     """
+    kept: list[list[np.ndarray]] | None = None
+    try:
+        for columns in _column_blocks(path, names, width, _BLOCK_BYTES):
+            kept = kept or [[] for _ in columns]
+            for store, column in zip(kept, columns, strict=True):
+                store.append(column)
+    except _UnreadableError:
+        return None
+    if kept is None:
+        return None
+    out = [np.concatenate(store) for store in kept]
+    return out if out[0].size else None
+
+
+class _UnreadableError(Exception):
+    """pyarrow could not read the file cleanly: the row-by-row reader names the problem."""
+
+
+def _column_blocks(
+    path: str | Path, names: Sequence[str] | None, width: int | None, block_bytes: int,
+) -> Iterator[list[np.ndarray]]:
+    """The columns of each block of about ``block_bytes`` (whole lines) of a CSV file,
+    parsed by pyarrow one block at a time, so that nothing is read ahead of the block in
+    hand; `_UnreadableError` when pyarrow cannot read a block cleanly (see
+    `_read_columnar` for ``names``)."""
     import pyarrow as pa
     from pyarrow import csv as arrow_csv
 
     line = _first_line(path)
     if line is None or (width is not None and len(line.split(",")) != width):
-        return None
+        raise _UnreadableError
     if names is None:
         included = ["f0", "f1", "f2", "f3"]
         types = {"f0": pa.uint64(), **{name: pa.float64() for name in included[1:]}}
-        read = arrow_csv.ReadOptions(autogenerate_column_names=True, block_size=_BLOCK_BYTES,
-                                     encoding="utf-8")
     else:
         included = list(names)
         types = {name: pa.float64() for name in included}
-        read = arrow_csv.ReadOptions(block_size=_BLOCK_BYTES, encoding="utf-8")
     convert = arrow_csv.ConvertOptions(column_types=types, include_columns=included)
-    kept: list[list[np.ndarray]] = [[] for _ in included]
-    first_time: float | None = None
+    read = arrow_csv.ReadOptions(autogenerate_column_names=names is None, use_threads=False,
+                                 encoding="utf-8")
+    header = b""  # prepended to every block after the first, whose header pyarrow reads
     try:
-        with arrow_csv.open_csv(Path(path), read_options=read, convert_options=convert) as reader:
-            for batch in reader:
-                columns = [batch.column(i).to_numpy(zero_copy_only=False)
-                           for i in range(batch.num_columns)]
-                if window is not None and columns[0].size:
-                    if names is None:
-                        if np.any(columns[0] > _MAX_INT64):
-                            return None  # the row-by-row reader names the row
-                        stamps = columns[0].astype(np.int64)
-                        first_time = float(stamps[0]) if first_time is None else first_time
-                        elapsed = (stamps - np.int64(first_time)) * 1e-9
-                    else:
-                        first_time = float(columns[0][0]) if first_time is None else first_time
-                        elapsed = columns[0] - first_time
-                    inside = elapsed < window[1]  # the start is applied by _finish
-                    columns = [column[inside] for column in columns]
-                    for store, column in zip(kept, columns, strict=True):
-                        store.append(column)
-                    if elapsed.size and np.all(elapsed >= window[1]):
-                        break
-                else:
-                    for store, column in zip(kept, columns, strict=True):
-                        store.append(column)
+        with Path(path).open("rb") as stream:
+            rest = b""
+            while True:
+                data = stream.read(block_bytes)
+                block = rest + data
+                cut = block.rfind(b"\n") + 1 if data else len(block)
+                if data and not cut:
+                    rest = block  # a line longer than a block: read on
+                    continue
+                block, rest = block[:cut], block[cut:]
+                if not block:
+                    return
+                table = arrow_csv.read_csv(pa.py_buffer(header + block), read_options=read,
+                                           convert_options=convert)
+                if names is not None and not header:
+                    header = _header_bytes(block)
+                yield [table.column(i).to_numpy() for i in range(table.num_columns)]
     except (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowKeyError, OSError, ValueError):
+        raise _UnreadableError from None
+
+
+def _header_bytes(block: bytes) -> bytes:
+    """The start of a CSV file up to the end of its first line that is not empty."""
+    start = 0
+    while True:
+        end = block.find(b"\n", start)
+        if end < 0:
+            return block
+        if block[start:end].strip(b"\r").removeprefix(b"\xef\xbb\xbf"):
+            return block[:end + 1]
+        start = end + 1
+
+
+Channels = tuple[np.ndarray, np.ndarray, "np.ndarray | None"]
+"""(t from the first sample in s, acc (N, 3), gyro (N, 3) or None), in the format's units."""
+
+
+def _pdkit_channels(columns: list[np.ndarray], origin: Any) -> Channels:
+    stamps = columns[0].astype(np.uint64, copy=False)
+    t = (stamps.astype(np.int64) - np.int64(origin)).astype(float) * 1e-9
+    return t, np.column_stack(columns[1:4]), None
+
+
+def _paradigma_channels(columns: list[np.ndarray], origin: Any) -> Channels:
+    return (columns[0] - origin, np.column_stack(columns[1:4]) * STANDARD_GRAVITY,
+            np.deg2rad(np.column_stack(columns[4:7])))
+
+
+def _csv_channels(columns: list[np.ndarray], origin: Any) -> Channels:
+    gyro = np.column_stack(columns[4:7]) if len(columns) == 7 else None
+    return columns[0] - origin, np.column_stack(columns[1:4]), gyro
+
+
+@dataclass(frozen=True)
+class _WindowRead:
+    """The samples of a window read block by block, and what `_finish`'s checks need of
+    the rows before it (the rows with a time before the window's end, as read in order).
+
+    ``rows_read``: those rows; ``skipped``: those before the window's first sample (for
+    row numbers); ``spans_s``: the time of the last; ``bad``: per channel (t, acc x, y,
+    z, gyro x, y, z), the first non-finite value's index among them and its kind;
+    ``bad_time``: a non-finite timestamp (file row index, kind) before the last of them.
+    """
+
+    t: np.ndarray
+    acc: np.ndarray
+    gyro: np.ndarray | None
+    rows_read: int
+    skipped: int
+    spans_s: float
+    bad: dict[int, tuple[int, str]]
+    bad_time: tuple[int, str] | None
+
+
+def _kind(value: float) -> str:
+    return "NaN" if np.isnan(value) else "non-finite value"
+
+
+def _read_window(
+    path: str | Path, names: Sequence[str] | None, width: int | None,
+    window: tuple[float, float], channels: Callable[[list[np.ndarray], Any], Channels],
+    block_bytes: int | None = None,
+) -> _WindowRead | None:
+    """The samples with start <= t < stop of a CSV file, read in blocks: memory is one
+    block plus the window, however long the file and wherever the window lies. Reading
+    stops after the first block wholly past the window. None when pyarrow cannot read
+    the file cleanly, or when no row falls before the window's end, as before (the
+    row-by-row reader then reads the file and names the problem).
+
+    The rows before the window are checked as the whole-file path checks them (a NaN or
+    an infinity in any channel is an error naming its row) and then dropped.
+    """
+    start, stop = window
+    pieces: list[Channels] = []
+    origin: Any = None
+    rows = 0  # rows seen, in file order
+    rows_read = 0  # rows with a time before stop
+    skipped: int | None = None  # rows read before the window's first sample
+    last_read = -1  # file index of the last row read
+    spans_s = 0.0
+    first_t: float | None = None  # t of the first row read, from which the window counts
+    bad: dict[int, tuple[int, str]] = {}
+    bad_time: tuple[int, str] | None = None
+    try:
+        for columns in _column_blocks(path, names, width,
+                                       block_bytes or _WINDOW_BLOCK_BYTES):
+            if not columns[0].size:
+                continue
+            if names is None:
+                if np.any(columns[0] > _MAX_INT64):
+                    return None  # the row-by-row reader names the row
+                if origin is None:
+                    origin = columns[0].astype(np.int64)[0]
+                # the reader's own clock rounds the first stamp to a float (as before)
+                elapsed = (columns[0].astype(np.int64) - np.int64(float(origin))) * 1e-9
+            else:
+                if origin is None:
+                    origin = float(columns[0][0])
+                    if not np.isfinite(origin):
+                        return None  # nothing is before the end: read row by row, as before
+                elapsed = columns[0] - origin
+            t, acc, gyro = channels(columns, origin)
+            before_stop = elapsed < stop
+            index = np.flatnonzero(before_stop)
+            if bad_time is None:
+                odd = np.flatnonzero(~np.isfinite(t))
+                if odd.size:
+                    bad_time = (rows + int(odd[0]), _kind(t[odd[0]]))
+            if index.size:
+                values = [t[index][:, None], acc[index]] + ([] if gyro is None else [gyro[index]])
+                for number, block in enumerate(np.hstack(values).T):
+                    wrong = np.flatnonzero(~np.isfinite(block))
+                    if wrong.size and number not in bad:
+                        bad[number] = (rows_read + int(wrong[0]), _kind(block[wrong[0]]))
+                if first_t is None:
+                    first_t = float(t[index[0]])  # 0.0 but for a window ending before 0
+                since = t[index] - first_t
+                inside = (since >= start) & (since < stop)
+                if skipped is None and np.any(inside):
+                    skipped = rows_read + int(np.argmax(inside))
+                kept = index[inside]
+                pieces.append((t[kept], acc[kept], None if gyro is None else gyro[kept]))
+                last_read = rows + int(index[-1])
+                spans_s = float(since[-1])
+                rows_read += index.size
+            rows += columns[0].size
+            if np.all(elapsed >= stop):
+                break
+    except _UnreadableError:
         return None
-    out = [np.concatenate(store) if store else np.empty(0) for store in kept]
-    if not out[0].size:
+    if not rows_read:
         return None
-    return out
+    if bad_time is not None and bad_time[0] > last_read:
+        bad_time = None  # after every row read: not looked at, as any row after the window
+    return _WindowRead(
+        t=np.concatenate([piece[0] for piece in pieces]),
+        acc=np.concatenate([piece[1] for piece in pieces]),
+        gyro=None if pieces[0][2] is None else np.concatenate([piece[2] for piece in pieces]),
+        rows_read=rows_read, skipped=rows_read if skipped is None else skipped,
+        spans_s=spans_s, bad=bad, bad_time=bad_time,
+    )
 
 
 def _finish(
@@ -540,16 +725,60 @@ def _finish(
     policy: RecordingPolicy | None = None,
     report: dict[str, Any] | None = None,
     gyro_unit: str = "rad/s",
+    window_read: _WindowRead | None = None,
 ) -> ImuRecording:
     """Check plausibility, treat gaps and glitches, resample onto a uniform grid.
 
     ``first_row`` is the file row number of the first sample, for messages; ``policy``
     (default: a legacy one bridging gaps up to ``max_gap_periods``) says what to do with
-    gaps, glitches, units and the window; findings go into ``report``.
+    gaps, glitches, units and the window; findings go into ``report``. With
+    ``window_read``, t, acc and gyro are already the window's samples (`_read_window`),
+    and its findings on the rows before them are raised as the whole arrays' would be.
     """
     legacy = policy is None
     policy = policy or RecordingPolicy()
     report = {} if report is None else report
+    if window_read is not None:
+        _raise_window_findings(where, window_read, policy, t.size, time_name,
+                               [*acc_names, *(gyro_names or ())], first_row)
+        first_row += window_read.skipped
+        report["window_s"] = [float(value) for value in policy.window_s or ()]
+    else:
+        t, acc, gyro, first_row = _whole_checks(
+            where, t, acc, gyro, time_name, acc_names, gyro_names, first_row, policy, report)
+    return _checked(where, format, t, acc, gyro, time_name, acc_names, max_gap_periods,
+                    acc_unit, gyro_names, first_row, policy, report, gyro_unit, legacy)
+
+
+def _raise_window_findings(
+    where: str, read: _WindowRead, policy: RecordingPolicy, inside: int, time_name: str,
+    names: Sequence[str], first_row: int,
+) -> None:
+    """`_whole_checks`'s errors, in its order, from what `_read_window` found."""
+    if read.bad_time is not None:
+        raise RecordingError(f"{where}: {read.bad_time[1]} in column {time_name}, "
+                             f"row {read.bad_time[0] + first_row}")
+    for number, name in enumerate(names, start=1):
+        if number in read.bad:
+            index, kind = read.bad[number]
+            raise RecordingError(f"{where}: {kind} in column {name}, row {index + first_row}")
+    if read.rows_read < 2:
+        raise RecordingError(f"{where}: too short ({read.rows_read} sample); need at least 2 s")
+    if inside < 2:
+        start, stop = policy.window_s or (0.0, 0.0)
+        raise RecordingError(
+            f"{where}: input.recording.window_s [{start:g}, {stop:g}] s holds no samples "
+            f"(the recording spans {read.spans_s:.4g} s)"
+        )
+
+
+def _whole_checks(
+    where: str, t: np.ndarray, acc: np.ndarray, gyro: np.ndarray | None, time_name: str,
+    acc_names: Sequence[str], gyro_names: Sequence[str] | None, first_row: int,
+    policy: RecordingPolicy, report: dict[str, Any],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, int]:
+    """Every sample finite, at least 2, then the window kept (the samples of the whole
+    file, or of its start up to the window's end)."""
     channels = {time_name: t[:, None], **{n: acc[:, [i]] for i, n in enumerate(acc_names)}}
     if gyro is not None and gyro_names is not None:
         channels.update({n: gyro[:, [i]] for i, n in enumerate(gyro_names)})
@@ -573,6 +802,17 @@ def _finish(
         t, acc = t[inside], acc[inside]
         gyro = None if gyro is None else gyro[inside]
         report["window_s"] = [float(start), float(stop)]
+    return t, acc, gyro, first_row
+
+
+def _checked(
+    where: str, format: str, t: np.ndarray, acc: np.ndarray, gyro: np.ndarray | None,
+    time_name: str, acc_names: Sequence[str], max_gap_periods: float, acc_unit: str,
+    gyro_names: Sequence[str] | None, first_row: int, policy: RecordingPolicy,
+    report: dict[str, Any], gyro_unit: str, legacy: bool,
+) -> ImuRecording:
+    """The window's samples checked (time, rate, length, units), glitches and gaps
+    treated, resampled onto a uniform grid."""
     steps = np.diff(t)
     back = np.flatnonzero(steps <= 0)
     if back.size:
