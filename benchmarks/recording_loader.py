@@ -10,14 +10,24 @@ gyroscope), then measures, each in a fresh interpreter (peak RSS from getrusage)
   300,000 rows, scaled by 10.
 
     python benchmarks/recording_loader.py [--rows 3000000] [--file /tmp/big.csv]
+
+``--windows``: a 60 s window at the start and at the end of a 5 min, a 1 h and a 24 h
+recording (the same generator, written in pieces to a temporary folder), read and
+checked, each in a fresh interpreter, side by side; ``--against TREE`` measures another
+source tree (e.g. main's) the same way in the same run; ``--clock cpu`` (the default)
+reports CPU time.
+
+    python benchmarks/recording_loader.py --windows [--against /work/main]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -36,6 +46,13 @@ elif what == "window":
     motion, report = recording_motion(RecordingSpec(path=path, format="csv"), path.parent,
                                       "bench", duration_s=3.0)
     assert motion.n_samples == 800, motion.n_samples
+elif what.startswith("window:"):
+    from rig.imu import load_recording_with_report
+    from rig.recording_quality import RecordingPolicy
+    start = float(what.split(":")[1])
+    recording, _ = load_recording_with_report(path, "csv",
+                                              RecordingPolicy(window_s=(start, start + 60.0)))
+    assert 5990 <= recording.n_samples <= 6000, recording.n_samples
 elif what == "whole":
     from rig.imu import load_recording_with_report
     recording, _ = load_recording_with_report(path, "csv")
@@ -46,17 +63,28 @@ elif what == "rows":
         lines = [line.split(",") for line in itertools.islice(stream, 1, 300_001)]
     _numeric_columns(str(path), lines, ["c"] * 7, 2)
 elapsed = time.perf_counter() - start
+cpu_s = time.process_time()
 peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-print(json.dumps({"s": elapsed, "peak_mb": peak_mb}))
+print(json.dumps({"s": elapsed, "cpu_s": cpu_s, "peak_mb": peak_mb}))
 """
 
 
-def generate(path: Path, rows: int) -> None:
+def generate(path: Path, rows: int, piece: int = 1_000_000) -> None:
+    """``rows`` rows at 100 Hz, written ``piece`` rows at a time (the same bytes)."""
     import pyarrow as pa
     from pyarrow import csv as arrow_csv
 
+    with arrow_csv.CSVWriter(str(path), _columns(0, 1).schema,
+                             write_options=arrow_csv.WriteOptions(quoting_style="none")) as writer:
+        for first in range(0, rows, piece):
+            writer.write_table(pa.table(_columns(first, min(rows, first + piece))))
+
+
+def _columns(first: int, stop: int):
+    import pyarrow as pa
+
     rate = 100.0
-    t = np.arange(rows) / rate
+    t = np.arange(first, stop) / rate
     phase = 2 * np.pi * 5.0 * t
     tilt = np.radians(2.0) * np.sin(phase)
     columns = {
@@ -68,21 +96,53 @@ def generate(path: Path, rows: int) -> None:
         "gyr_y_radps": np.radians(2.0) * 2 * np.pi * 5.0 * np.cos(phase),
         "gyr_z_radps": 0.01 * np.cos(phase),
     }
-    arrow_csv.write_csv(pa.table(columns), path,
-                        arrow_csv.WriteOptions(quoting_style="none"))
+    return pa.table(columns)
 
 
-def measure(path: Path, what: str) -> dict:
+def measure(path: Path, what: str, tree: Path | None = None) -> dict:
+    env = None if tree is None else {**os.environ, "PYTHONPATH": str(tree)}
     output = subprocess.run([sys.executable, "-c", MEASURE, str(path), what], check=True,
-                            capture_output=True, text=True).stdout
+                            capture_output=True, text=True, env=env,
+                            cwd=tree or Path(__file__).resolve().parents[1]).stdout
     return json.loads(output.strip().splitlines()[-1])
+
+
+def windows(against: Path | None) -> None:
+    """A 60 s window at the start and at the end of 5 min, 1 h and 24 h files."""
+    here = Path(__file__).resolve().parents[1]
+    trees = [("this tree", here)] + ([("against", against)] if against else [])
+    with tempfile.TemporaryDirectory() as folder:
+        files = {}
+        for label, seconds in (("5 min", 300), ("1 h", 3600), ("24 h", 86_400)):
+            files[label] = (Path(folder) / f"{seconds}s.csv", seconds)
+            started = time.process_time()
+            generate(files[label][0], seconds * 100)
+            print(f"generated {label}: {files[label][0].stat().st_size / 1e6:.0f} MB in "
+                  f"{time.process_time() - started:.1f} s CPU")
+        print(f"{'tree':10s} {'file':6s} {'window':>14s} {'CPU s':>7s} {'peak MB':>8s}")
+        for name, tree in trees:
+            base = measure(files["5 min"][0], "baseline", tree)
+            print(f"{name:10s} {'-':6s} {'imports alone':>14s} {base['cpu_s']:7.2f} "
+                  f"{base['peak_mb']:8.0f}")
+            for label, (path, seconds) in files.items():
+                for start in (0.0, seconds - 60.0):
+                    result = measure(path, f"window:{start}", tree)
+                    print(f"{name:10s} {label:6s} {f'{start:g}-{start + 60:g} s':>14s} "
+                          f"{result['cpu_s']:7.2f} {result['peak_mb']:8.0f}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", type=int, default=3_000_000)
     parser.add_argument("--file", type=Path, default=Path("/tmp/tremor_rig_big_recording.csv"))
+    parser.add_argument("--windows", action="store_true",
+                        help="60 s windows of 5 min, 1 h and 24 h files")
+    parser.add_argument("--against", type=Path, default=None,
+                        help="with --windows: another source tree measured in the same run")
     args = parser.parse_args()
+    if args.windows:
+        windows(args.against)
+        return
     if not args.file.is_file():
         started = time.perf_counter()
         generate(args.file, args.rows)
