@@ -14,10 +14,11 @@ gyroscope), then measures, each in a fresh interpreter (peak RSS from getrusage)
 ``--windows``: a 60 s window at the start and at the end of a 5 min, a 1 h and a 24 h
 recording (the same generator, written in pieces to a temporary folder), read and
 checked, each in a fresh interpreter, side by side; ``--against TREE`` measures another
-source tree (e.g. main's) the same way in the same run; ``--clock cpu`` (the default)
-reports CPU time.
+source tree (e.g. main's) the same way in the same run; times are CPU time. ``--run-s S``
+adds a whole ``tremor-rig run`` of S s replaying the last 60 s of each file (peak
+resident memory of the run's process).
 
-    python benchmarks/recording_loader.py --windows [--against /work/main]
+    python benchmarks/recording_loader.py --windows [--against /work/main] [--run-s 10]
 """
 
 from __future__ import annotations
@@ -47,12 +48,25 @@ elif what == "window":
                                       "bench", duration_s=3.0)
     assert motion.n_samples == 800, motion.n_samples
 elif what.startswith("window:"):
+    import pyarrow.csv, scipy.ndimage  # noqa: F401  (imported before the peak is reset)
     from rig.imu import load_recording_with_report
     from rig.recording_quality import RecordingPolicy
-    start = float(what.split(":")[1])
+    def status(key):
+        for line in open("/proc/self/status"):
+            if line.startswith(key):
+                return int(line.split()[1]) / 1024
+    before = status("VmRSS:")
+    with open("/proc/self/clear_refs", "w") as stream:
+        stream.write("5")  # resets VmHWM to the current resident size
+    begin = float(what.split(":")[1])
+    cpu = time.process_time()
     recording, _ = load_recording_with_report(path, "csv",
-                                              RecordingPolicy(window_s=(start, start + 60.0)))
+                                              RecordingPolicy(window_s=(begin, begin + 60.0)))
+    cpu = time.process_time() - cpu
     assert 5990 <= recording.n_samples <= 6000, recording.n_samples
+    print(json.dumps({"load_cpu_s": cpu, "over_mb": status("VmHWM:") - before,
+                      "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+    sys.exit(0)
 elif what == "whole":
     from rig.imu import load_recording_with_report
     recording, _ = load_recording_with_report(path, "csv")
@@ -107,8 +121,38 @@ def measure(path: Path, what: str, tree: Path | None = None) -> dict:
     return json.loads(output.strip().splitlines()[-1])
 
 
-def windows(against: Path | None) -> None:
-    """A 60 s window at the start and at the end of 5 min, 1 h and 24 h files."""
+RUN = r"""
+import resource, subprocess, sys
+subprocess.run([sys.executable, "-m", "rig.cli", "run", sys.argv[1], "--out", sys.argv[2],
+                "--rerun", "off", "--no-progress"], check=True, stdout=subprocess.DEVNULL)
+print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024)
+"""
+
+SCENARIO = """name: window-of-a-long-recording
+seed: 0
+mode: replay
+duration_s: {duration}
+input:
+  recording: {{path: {path}, format: csv, window_s: [{start}, {stop}]}}
+"""
+
+
+def run_peak(path: Path, start: float, duration_s: float, tree: Path, folder: Path) -> float:
+    """Peak resident MB of `tremor-rig run` replaying [start, start + 60] s of ``path``."""
+    scenario = folder / f"{path.stem}-{start:g}-{tree.name}.yaml"
+    scenario.write_text(SCENARIO.format(duration=duration_s, path=path, start=start,
+                                        stop=start + 60.0))
+    out = folder / f"out-{scenario.stem}"
+    output = subprocess.run([sys.executable, "-c", RUN, str(scenario), str(out)], check=True,
+                            capture_output=True, text=True, cwd=tree,
+                            env={**os.environ, "PYTHONPATH": str(tree)}).stdout
+    return float(output.strip().splitlines()[-1])
+
+
+def windows(against: Path | None, run_s: float | None = None) -> None:
+    """A 60 s window at the start and at the end of 5 min, 1 h and 24 h files; with
+    ``run_s``, also the peak of a whole `tremor-rig run` of run_s s replaying the window at
+    the end."""
     here = Path(__file__).resolve().parents[1]
     trees = [("this tree", here)] + ([("against", against)] if against else [])
     with tempfile.TemporaryDirectory() as folder:
@@ -119,16 +163,26 @@ def windows(against: Path | None) -> None:
             generate(files[label][0], seconds * 100)
             print(f"generated {label}: {files[label][0].stat().st_size / 1e6:.0f} MB in "
                   f"{time.process_time() - started:.1f} s CPU")
-        print(f"{'tree':10s} {'file':6s} {'window':>14s} {'CPU s':>7s} {'peak MB':>8s}")
+        print("load CPU s: the load alone; over MB: its peak resident memory over the "
+              "resident memory before it (imports done); peak MB: the process's")
+        print(f"{'tree':10s} {'file':6s} {'window':>14s} {'load CPU s':>10s} "
+              f"{'over MB':>8s} {'peak MB':>8s}")
         for name, tree in trees:
-            base = measure(files["5 min"][0], "baseline", tree)
-            print(f"{name:10s} {'-':6s} {'imports alone':>14s} {base['cpu_s']:7.2f} "
-                  f"{base['peak_mb']:8.0f}")
             for label, (path, seconds) in files.items():
                 for start in (0.0, seconds - 60.0):
                     result = measure(path, f"window:{start}", tree)
                     print(f"{name:10s} {label:6s} {f'{start:g}-{start + 60:g} s':>14s} "
-                          f"{result['cpu_s']:7.2f} {result['peak_mb']:8.0f}")
+                          f"{result['load_cpu_s']:10.2f} {result['over_mb']:8.0f} "
+                          f"{result['peak_mb']:8.0f}")
+        if run_s is None:
+            return
+        print(f"tremor-rig run, {run_s:g} s replayed from the last 60 s of each file "
+              "(--rerun off), peak resident MB of the run's process:")
+        for name, tree in trees:
+            peaks = [run_peak(path, seconds - 60.0, run_s, tree, Path(folder))
+                     for path, seconds in files.values()]
+            print(f"{name:10s} " + "  ".join(f"{label}: {peak:5.0f}" for label, peak
+                                             in zip(files, peaks, strict=True)))
 
 
 def main() -> None:
@@ -139,9 +193,11 @@ def main() -> None:
                         help="60 s windows of 5 min, 1 h and 24 h files")
     parser.add_argument("--against", type=Path, default=None,
                         help="with --windows: another source tree measured in the same run")
+    parser.add_argument("--run-s", type=float, default=None,
+                        help="with --windows: also a tremor-rig run of this many seconds")
     args = parser.parse_args()
     if args.windows:
-        windows(args.against)
+        windows(args.against, args.run_s)
         return
     if not args.file.is_file():
         started = time.perf_counter()

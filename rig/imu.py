@@ -18,9 +18,12 @@ grid starting at 0. Three file formats are read:
     column is an error, so that a misspelt unit is not silently dropped. `write_csv`
     writes it.
 
-Reading: pyarrow's streaming columnar CSV reader (4 MiB blocks; with a window, reading
-stops after it, so a long file costs only the part used); a file it cannot read cleanly
-is read again row by row, so that the error names the row and column.
+Reading: pyarrow's columnar CSV parser, one block of whole lines at a time (4 MiB for a
+whole file; a window in 1 MiB blocks, of which only the window's samples are kept, the
+rows before it checked as the whole file's would be, and reading stops after it: memory
+is one block plus the window, wherever the window lies in however long a file); a file
+it cannot read cleanly is read again row by row and whole, so that the error names the
+row and column.
 
 Resampling: the rate is 1 / median sample period; every channel is linearly interpolated
 onto ``t = k / rate`` from the first timestamp.
@@ -676,19 +679,27 @@ def _read_window(
                 if odd.size:
                     bad_time = (rows + int(odd[0]), _kind(t[odd[0]]))
             if index.size:
-                values = [t[index][:, None], acc[index]] + ([] if gyro is None else [gyro[index]])
-                for number, block in enumerate(np.hstack(values).T):
-                    wrong = np.flatnonzero(~np.isfinite(block))
-                    if wrong.size and number not in bad:
-                        bad[number] = (rows_read + int(wrong[0]), _kind(block[wrong[0]]))
+                every = index.size == t.size  # (the usual block: no copy for the checks)
+                read_t = t if every else t[index]
+                read_acc = acc if every else acc[index]
+                read_gyro = gyro if every or gyro is None else gyro[index]
+                if not (np.isfinite(read_acc).all() and np.isfinite(read_t).all()
+                        and (read_gyro is None or np.isfinite(read_gyro).all())):
+                    values = [read_t[:, None], read_acc, *([] if read_gyro is None
+                                                           else [read_gyro])]
+                    for number, block in enumerate(np.hstack(values).T):
+                        wrong = np.flatnonzero(~np.isfinite(block))
+                        if wrong.size and number not in bad:
+                            bad[number] = (rows_read + int(wrong[0]), _kind(block[wrong[0]]))
                 if first_t is None:
-                    first_t = float(t[index[0]])  # 0.0 but for a window ending before 0
-                since = t[index] - first_t
+                    first_t = float(read_t[0])  # 0.0 but for a window ending before 0
+                since = read_t - first_t
                 inside = (since >= start) & (since < stop)
                 if skipped is None and np.any(inside):
                     skipped = rows_read + int(np.argmax(inside))
                 kept = index[inside]
-                pieces.append((t[kept], acc[kept], None if gyro is None else gyro[kept]))
+                if kept.size or not pieces:  # (the first keeps the shapes if none is inside)
+                    pieces.append((t[kept], acc[kept], None if gyro is None else gyro[kept]))
                 last_read = rows + int(index[-1])
                 spans_s = float(since[-1])
                 rows_read += index.size
