@@ -252,3 +252,19 @@ def test_a_nan_timestamp_before_the_window_is_named_not_dropped(tmp_path) -> Non
     with pytest.raises(RecordingError, match=r"NaN in column t_s, row 702$"):
         load_recording_with_report(tmp_path / "t.csv", "csv",
                                    RecordingPolicy(window_s=(10.0, 12.0)), block_bytes=3000)
+
+
+def test_a_bad_cell_just_after_the_window_is_refused_as_before(tmp_path) -> None:
+    """A row pyarrow cannot parse in the block that passes the window's end sends the file
+    to the row-by-row reader, which names it, as with the reader this one replaced."""
+    t = np.arange(3000) / 100.0
+    acc = np.column_stack([0 * t, 0 * t, np.full(t.size, STANDARD_GRAVITY)])
+    path = tmp_path / "bad.csv"
+    _write(path, t, acc, None)
+    lines = path.read_text().splitlines()
+    cells = lines[1351].split(",")  # the sample at 13.5 s, file row 1352
+    cells[2] = "oops"
+    lines[1351] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(RecordingError, match=r"row 1352, column acc_y_mps2: 'oops' is not a"):
+        load_recording_with_report(path, "csv", RecordingPolicy(window_s=(10.0, 13.0)))
