@@ -268,3 +268,24 @@ def test_a_bad_cell_just_after_the_window_is_refused_as_before(tmp_path) -> None
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(RecordingError, match=r"row 1352, column acc_y_mps2: 'oops' is not a"):
         load_recording_with_report(path, "csv", RecordingPolicy(window_s=(10.0, 13.0)))
+
+
+@pytest.mark.parametrize("block_bytes", [50, 700, 1 << 20])
+def test_a_bom_crlf_and_blank_lines_read_in_blocks_as_whole(tmp_path, block_bytes) -> None:
+    """The header's bytes (with the byte-order mark) go before every later block, CRLF
+    ends are kept inside the lines and blank lines are skipped, as pyarrow does whole."""
+    t = np.arange(1500) / 100.0
+    acc = np.column_stack([0.3 * np.sin(2 * np.pi * 5 * t), 0 * t,
+                           np.full(t.size, STANDARD_GRAVITY)])
+    plain = tmp_path / "plain.csv"
+    _write(plain, t, acc, None)
+    lines = plain.read_text().splitlines()
+    odd = tmp_path / "odd.csv"
+    odd.write_bytes(b"\xef\xbb\xbf" + b"\r\n".join(
+        line.encode() + (b"\r\n" if k % 97 == 5 else b"") for k, line in enumerate(lines))
+        + b"\r\n")
+    policy = RecordingPolicy(window_s=(3.0, 11.0))
+    assert _assert_same(odd, "csv", policy, block_bytes) == "ok"
+    ours, _ = load_recording_with_report(odd, "csv", policy, block_bytes=block_bytes)
+    plain_read, _ = load_recording_with_report(plain, "csv", policy)
+    assert ours.acc.tobytes() == plain_read.acc.tobytes()
