@@ -18,7 +18,7 @@ source tree (e.g. main's) the same way in the same run; times are CPU time. ``--
 adds a whole ``tremor-rig run`` of S s replaying the last 60 s of each file (peak
 resident memory of the run's process).
 
-    python benchmarks/recording_loader.py --windows [--against /work/main] [--run-s 10]
+    python benchmarks/recording_loader.py --windows [--against OLD_TREE] [--run-s 10]
 """
 
 from __future__ import annotations
