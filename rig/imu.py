@@ -583,22 +583,22 @@ def _header_bytes(block: bytes) -> bytes:
         start = end + 1
 
 
-Channels = tuple[np.ndarray, np.ndarray, "np.ndarray | None"]
+_Channels = tuple[np.ndarray, np.ndarray, "np.ndarray | None"]
 """(t from the first sample in s, acc (N, 3), gyro (N, 3) or None), in the format's units."""
 
 
-def _pdkit_channels(columns: list[np.ndarray], origin: Any) -> Channels:
+def _pdkit_channels(columns: list[np.ndarray], origin: Any) -> _Channels:
     stamps = columns[0].astype(np.uint64, copy=False)
     t = (stamps.astype(np.int64) - np.int64(origin)).astype(float) * 1e-9
     return t, np.column_stack(columns[1:4]), None
 
 
-def _paradigma_channels(columns: list[np.ndarray], origin: Any) -> Channels:
+def _paradigma_channels(columns: list[np.ndarray], origin: Any) -> _Channels:
     return (columns[0] - origin, np.column_stack(columns[1:4]) * STANDARD_GRAVITY,
             np.deg2rad(np.column_stack(columns[4:7])))
 
 
-def _csv_channels(columns: list[np.ndarray], origin: Any) -> Channels:
+def _csv_channels(columns: list[np.ndarray], origin: Any) -> _Channels:
     gyro = np.column_stack(columns[4:7]) if len(columns) == 7 else None
     return columns[0] - origin, np.column_stack(columns[1:4]), gyro
 
@@ -630,7 +630,7 @@ def _kind(value: float) -> str:
 
 def _read_window(
     path: str | Path, names: Sequence[str] | None, width: int | None,
-    window: tuple[float, float], channels: Callable[[list[np.ndarray], Any], Channels],
+    window: tuple[float, float], channels: Callable[[list[np.ndarray], Any], _Channels],
     block_bytes: int | None = None,
 ) -> _WindowRead | None:
     """The samples with start <= t < stop of a CSV file, read in blocks: memory is one
@@ -643,7 +643,7 @@ def _read_window(
     an infinity in any channel is an error naming its row) and then dropped.
     """
     start, stop = window
-    pieces: list[Channels] = []
+    pieces: list[_Channels] = []
     origin: Any = None
     rows = 0  # rows seen, in file order
     rows_read = 0  # rows with a time before stop
