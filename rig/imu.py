@@ -562,6 +562,8 @@ def _column_blocks(
                 block, rest = block[:cut], block[cut:]
                 if not block:
                     return
+                if not block.translate(None, b"\r\n"):
+                    continue  # only empty lines, which pyarrow skips (but not as a block)
                 table = arrow_csv.read_csv(pa.py_buffer(header + block), read_options=read,
                                            convert_options=convert)
                 if names is not None and not header:

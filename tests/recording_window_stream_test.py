@@ -289,3 +289,18 @@ def test_a_bom_crlf_and_blank_lines_read_in_blocks_as_whole(tmp_path, block_byte
     ours, _ = load_recording_with_report(odd, "csv", policy, block_bytes=block_bytes)
     plain_read, _ = load_recording_with_report(plain, "csv", policy)
     assert ours.acc.tobytes() == plain_read.acc.tobytes()
+
+
+@pytest.mark.parametrize("block_bytes", [37, 64, 1 << 20])
+def test_a_block_of_empty_lines_is_skipped_not_sent_row_by_row(tmp_path, block_bytes) -> None:
+    """pyarrow refuses a block holding only empty lines (it cannot tell the columns), which
+    a headerless pdkit file ending in empty lines can leave: such a block is skipped, as
+    the whole file's parse skips the lines, and the columnar read goes on."""
+    stamps = 10**15 + 10_000_000 * np.arange(900)
+    lines = [f"{s},0.1,0.2,9.8,3" for s in stamps]
+    path = tmp_path / "pdkit.csv"
+    path.write_text("\n".join(lines[:450]) + "\n\n\n\n" + "\n".join(lines[450:]) + "\n" * 200)
+    window = (1.0, 100.0)  # up to the end of the file: every block is read
+    read = imu._read_window(path, None, 5, window, imu._pdkit_channels, block_bytes)
+    assert read is not None and read.t.size == 800
+    assert _assert_same(path, "pdkit", RecordingPolicy(window_s=window), block_bytes) == "ok"
