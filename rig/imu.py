@@ -546,8 +546,14 @@ def _column_blocks(
         included = list(names)
         types = {name: pa.float64() for name in included}
     convert = arrow_csv.ConvertOptions(column_types=types, include_columns=included)
-    read = arrow_csv.ReadOptions(autogenerate_column_names=names is None, use_threads=False,
-                                 encoding="utf-8")
+    if names is None:
+        # headerless: every block has the first line's columns, as a whole file's parse
+        # takes them from its first row (a block's own first row must not set them)
+        count = width if width is not None else len(line.split(","))
+        read = arrow_csv.ReadOptions(column_names=[f"f{i}" for i in range(count)],
+                                     use_threads=False, encoding="utf-8")
+    else:
+        read = arrow_csv.ReadOptions(use_threads=False, encoding="utf-8")
     header = b""  # prepended to every block after the first, whose header pyarrow reads
     try:
         with Path(path).open("rb") as stream:

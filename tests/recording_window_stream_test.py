@@ -304,3 +304,17 @@ def test_a_block_of_empty_lines_is_skipped_not_sent_row_by_row(tmp_path, block_b
     read = imu._read_window(path, None, 5, window, imu._pdkit_channels, block_bytes)
     assert read is not None and read.t.size == 800
     assert _assert_same(path, "pdkit", RecordingPolicy(window_s=window), block_bytes) == "ok"
+
+
+def test_a_headerless_block_of_six_columns_is_refused_as_in_a_whole_parse(tmp_path) -> None:
+    """The first line of a pdkit file sets the columns for every block: a block whose rows
+    all have six is not read as a file of six columns but refused, naming the first."""
+    stamps = 10**15 + 10_000_000 * np.arange(900)
+    lines = [f"{s},0.1,0.2,9.8,3" + (",7" if k >= 600 else "") for k, s in enumerate(stamps)]
+    path = tmp_path / "six.csv"
+    path.write_text("\n".join(lines) + "\n")
+    block = len("\n".join(lines[:600])) + 1  # the second block starts at row 601
+    assert imu._read_window(path, None, 5, (1.0, 100.0), imu._pdkit_channels, block) is None
+    with pytest.raises(RecordingError, match=r"row 601 has 6 columns, expected 5"):
+        load_recording_with_report(path, "pdkit", RecordingPolicy(window_s=(1.0, 100.0)),
+                                   block_bytes=block)
