@@ -183,7 +183,7 @@ def load_recording_with_report(
     """`load_recording` under a `RecordingPolicy` (gaps, glitches, units, window), also
     returning what was found and done: ``window_s``, ``units``, ``gaps`` (each bridged
     gap), ``glitches`` (each glitch sample), ``stretch_s`` (with ``gaps: longest``).
-    ``block_bytes``: the size of the blocks a window is read in (default 4 MiB; the
+    ``block_bytes``: the size of the blocks a window is read in (default 1 MiB; the
     result does not depend on it).
 
     Raises
@@ -502,8 +502,9 @@ def _columnar_header(path: str | Path) -> list[str] | None:
 def _read_columnar(
     path: str | Path, names: Sequence[str] | None, width: int | None,
 ) -> list[np.ndarray] | None:
-    """Every row's columns of a CSV file through pyarrow's streaming reader, or None
-    whenever it cannot read the file cleanly (the row-by-row reader then names the problem).
+    """Every row's columns of a CSV file, parsed by pyarrow in 4 MiB blocks
+    (`_column_blocks`), or None whenever it cannot read the file cleanly (the row-by-row
+    reader then names the problem).
 
     ``names`` None: a headerless pdkit file (timestamp as uint64 + three floats);
     otherwise the named float columns.
