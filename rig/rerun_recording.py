@@ -42,6 +42,7 @@ import math
 import os
 import shutil
 import sys
+import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
@@ -115,6 +116,8 @@ _DEVICE = (("device/force_n", ("fx", "fy", "fz"), slice(0, 3), "device force (N)
 # a three-quarter view of the rig from the front right, looking at the mid-rods
 _EYE_POSITION = (0.32, -0.40, 0.32)
 _EYE_TARGET = (0.0, 0.0, 0.19)
+# the namespace of the blueprint's view and container ids (uuid5 of their place in it)
+_BLUEPRINT_IDS = uuid.UUID("6d0f4b1e-54a7-4d6c-9d43-2a1f0c5e7b38")
 
 
 def _drop_closed_streams() -> None:
@@ -428,19 +431,37 @@ def _blueprint(models: Sequence[_RunModel]) -> rrb.Blueprint:
         for axis in AXES
     ]
     drives = rrb.Tabs(*[rrb.Grid(*_drive_views(run), name=f"{run}: drives") for run in runs])
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(rrb.Horizontal(*rigs), rrb.Horizontal(*wrist), row_shares=[3, 2]),
-            rrb.Vertical(
-                rrb.TextDocumentView(origin="/metrics", name="metrics"), drives,
-                row_shares=[1, 2],
-            ),
-            column_shares=[3, 2],
+    root = rrb.Horizontal(
+        rrb.Vertical(rrb.Horizontal(*rigs), rrb.Horizontal(*wrist), row_shares=[3, 2]),
+        rrb.Vertical(
+            rrb.TextDocumentView(origin="/metrics", name="metrics"), drives,
+            row_shares=[1, 2],
         ),
+        column_shares=[3, 2],
+    )
+    _number_parts(root, "0")
+    return rrb.Blueprint(
+        root,
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(state="expanded"),
     )
+
+
+def _number_parts(part: rrb.Container | rrb.View, place: str) -> None:
+    """Give a view or container, and all it holds, ids made from their place in the tree.
+
+    rerun-sdk 0.41 gives each a random ``uuid4``, logged as the entity path
+    ``view/ID`` or ``container/ID`` of the blueprint, and the SDK keeps every entity path
+    part it has seen in an interner that it never frees (``re_string_interner``, used by
+    ``EntityPathPart``): measured 11 kB more native memory for each recording written,
+    for the life of a worker (issue 21). With the same ids in every recording the
+    interner holds them once. Ids stay distinct within a blueprint (one place, one id).
+    """
+    part.id = uuid.uuid5(_BLUEPRINT_IDS, f"{place} {part.name}")
+    if isinstance(part, rrb.Container):
+        for index, child in enumerate(part.contents):
+            _number_parts(child, f"{place}.{index}")
 
 
 # --------------------------------------------------------------------------- recording
