@@ -242,6 +242,33 @@ def test_blueprint_shows_only_the_runs_present(tmp_path: Path) -> None:
     assert not any(origin.startswith("/suppressed") for origin in origins)
 
 
+def _blueprint_parts(path: Path) -> dict[str, set[str]]:
+    """The ids of the views and of the containers in a file's blueprint."""
+    reader = RrdReader(path)
+    parts: dict[str, set[str]] = {"view": set(), "container": set()}
+    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        kind, _, rest = chunk.entity_path.strip("/").partition("/")
+        if kind in parts:
+            parts[kind].add(rest.split("/")[0])
+    return parts
+
+
+def test_every_recording_gives_its_views_the_same_ids(tmp_path: Path) -> None:
+    """The SDK keeps every entity path part it has seen for the life of the process, and a
+    view or container is logged under its id: ids of their own each recording (the SDK's
+    random ones) grew a worker by every recording it wrote (issue 21)."""
+    parts = []
+    for name in ("a", "b"):
+        with RerunRecording(tmp_path / f"{name}.rrd", recording_id=name, urdf_dir=URDF_DIR,
+                            geometry=PlatformGeometry(), runs=RUNS) as recording:
+            recording.log_model(RUNS[0])
+        parts.append(_blueprint_parts(tmp_path / f"{name}.rrd"))
+    assert parts[0] == parts[1]
+    # one id a view: 2 rigs, 3 wrist axes, the metrics, 5 + 7 drive views
+    assert len(parts[0]["view"]) == 18
+    assert len(parts[0]["container"]) == 8
+
+
 def _threads() -> int:
     """The process's threads, native ones too (the Rerun SDK's are Rust threads)."""
     return len(list(Path("/proc/self/task").iterdir()))
