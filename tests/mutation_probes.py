@@ -213,6 +213,38 @@ PROBES: list[tuple[str, tuple[str, ...], str, str, str]] = [
      "            torque = total - load\n",
      "            torque = total\n",
      "ideal drive: the known horn load counted in the servos' torque"),
+    # fourth session: the servo loop's gravity feed-forward (the regression of d434282)
+    ("rig/simulation.py", ("tests/physics_test.py", "tests/replay_loop_reference_test.py"),
+     "            if wants_feedforward:  # gravity's share, refreshed with the inertia\n"
+     "                static = dynamics.static_servo_torques(\n"
+     "                    geometry, state.platform_pose, gravity, state.servo_angles,"
+     " world.payload\n"
+     "                )\n"
+     "            if j_inverse is not None:\n"
+     "                j_inverse = _jacobian_inverse(geometry, state)\n"
+     "        if j_inverse is not None or world.tool_loaded:\n"
+     "            # what is pushed on the tool this step enters the drive's implicit step as a\n"
+     "            # load on the horns, J^-T [F; M] (the virtual work of the wrench)\n"
+     "            if j_inverse is None:\n"
+     "                drive.carry_load()\n"
+     "                j_inverse = _jacobian_inverse(geometry, state)\n"
+     "            drive.horn_load = j_inverse.T @ world.tool_load\n",
+     "            if j_inverse is not None:\n"
+     "                j_inverse = _jacobian_inverse(geometry, state)\n"
+     "        if j_inverse is not None or world.tool_loaded:\n"
+     "            # what is pushed on the tool this step enters the drive's implicit step as a\n"
+     "            # load on the horns, J^-T [F; M] (the virtual work of the wrench)\n"
+     "            if j_inverse is None:\n"
+     "                drive.carry_load()\n"
+     "                j_inverse = _jacobian_inverse(geometry, state)\n"
+     "            drive.horn_load = j_inverse.T @ world.tool_load\n"
+     "            if wants_feedforward:\n"
+     "                static = dynamics.static_servo_torques(\n"
+     "                    geometry, state.platform_pose, gravity, state.servo_angles,"
+     " world.payload\n"
+     "                )\n",
+     "servo loop: gravity's static torque in the feed-forward only while a load is pushed"
+     " on the tool (d434282's regression)"),
 ]
 
 
