@@ -333,10 +333,15 @@ def load_csv(
         fast = (None if window is not None or not complete
                 else _read_columnar(path, names, len(header)))
         if fast is not None:
-            table = np.column_stack(fast)
-            t = table[:, 0] - table[0, 0]
+            # the (N, 3) arrays straight from the columns, each column dropped once used:
+            # no (N, 7) table beside them
+            t = fast[0] - fast[0][0]
+            acc = np.column_stack(fast[1:4])
+            del fast[:4]
+            gyro = np.column_stack(fast) if with_gyro else None
+            del fast
             return _finish(
-                where, "csv", t, table[:, 1:4], table[:, 4:7] if with_gyro else None,
+                where, "csv", t, acc, gyro,
                 names[0], names[1:4], max_gap_periods, "m/s^2",
                 names[4:7] if with_gyro else None, policy=policy, report=report,
             )
@@ -519,7 +524,10 @@ def _read_columnar(
         return None
     if kept is None:
         return None
-    out = [np.concatenate(store) for store in kept]
+    out = []
+    for store in kept:  # each column's blocks dropped once joined
+        out.append(np.concatenate(store))
+        store.clear()
     return out if out[0].size else None
 
 
@@ -799,13 +807,13 @@ def _whole_checks(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, int]:
     """Every sample finite, at least 2, then the window kept (the samples of the whole
     file, or of its start up to the window's end)."""
-    channels = {time_name: t[:, None], **{n: acc[:, [i]] for i, n in enumerate(acc_names)}}
+    channels = {time_name: t, **{n: acc[:, i] for i, n in enumerate(acc_names)}}  # views
     if gyro is not None and gyro_names is not None:
-        channels.update({n: gyro[:, [i]] for i, n in enumerate(gyro_names)})
+        channels.update({n: gyro[:, i] for i, n in enumerate(gyro_names)})
     for name, values in channels.items():
-        bad = np.flatnonzero(~np.isfinite(values[:, 0]))
+        bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
-            kind = "NaN" if np.isnan(values[bad[0], 0]) else "non-finite value"
+            kind = "NaN" if np.isnan(values[bad[0]]) else "non-finite value"
             raise RecordingError(f"{where}: {kind} in column {name}, row {bad[0] + first_row}")
     if t.size < 2:
         raise RecordingError(f"{where}: too short ({t.size} sample); need at least 2 s")
@@ -861,13 +869,15 @@ def _checked(
         )
     # units
     factor, acc_used, acc_stated = unit_factor("acc", acc_unit, policy)
-    acc = acc * factor
+    if factor != 1.0:  # x * 1.0 is x: no copy of it
+        acc = acc * factor
     gravity_g = check_acc_unit(where, acc, acc_used, acc_stated)
     units: dict[str, Any] = {"acc": acc_used, "acc_stated": acc_stated,
                              "median_gravity_g": gravity_g}
     if gyro is not None:
         factor, gyro_used, gyro_stated = unit_factor("gyro", gyro_unit, policy)
-        gyro = gyro * factor
+        if factor != 1.0:
+            gyro = gyro * factor
         units.update(gyro=gyro_used, gyro_stated=gyro_stated,
                      gyro_p999_radps=check_gyro_unit(where, gyro, gyro_used, gyro_stated))
     report["units"] = units
