@@ -130,12 +130,17 @@ class StagedFolder:
         """Make the staging folder, exclusively, with its marker locked; returns the lock."""
         fresh = Path(tempfile.mkdtemp(prefix=f".{self.out_dir.name}.tremor-rig-new-",
                                       dir=self.path.parent))
+        lock = -1
         try:
             fresh.chmod(0o755)  # mkdtemp's 0700 would make the finished folder private
-            marker = fresh / MARKER
-            marker.write_text(_MARKER_TEXT)
-            lock = os.open(marker, os.O_RDONLY)
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            # The marker appears under its own name only once it is locked: a marker
+            # seen unlocked is then always a killed run's, and another run clearing
+            # stale folders never removes this one while it is being made.
+            unlocked = fresh / f"{MARKER}.new"
+            lock = os.open(unlocked, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # nobody else knows the name
+            os.write(lock, _MARKER_TEXT.encode())
+            os.rename(unlocked, fresh / MARKER)
             for _ in range(3):
                 try:
                     os.rename(fresh, self.path)  # fails if a (non-empty) staging folder exists
@@ -145,6 +150,9 @@ class StagedFolder:
                         break
             os.close(lock)
         except BaseException:
+            if lock >= 0:
+                with contextlib.suppress(OSError):
+                    os.close(lock)
             shutil.rmtree(fresh, ignore_errors=True)
             raise
         shutil.rmtree(fresh, ignore_errors=True)
