@@ -240,13 +240,22 @@ def neutral_orientation(hand: Rotation, rows: slice | None = None) -> Rotation:
     return estimate
 
 
+_UNWRAPPED = (0, 2)
+"""The columns of `_eq1_angles` unwrapped in time: abad and supr (exfl stays in +-90 deg)."""
+
+
+def _eq1_angles(relative: Rotation) -> np.ndarray:
+    """(N, 3) angles [abad, exfl, supr] of R = Rz(supr) Ry(exfl) Rx(abad) (paper eq. 1),
+    rad, each sample on its own (not unwrapped)."""
+    return relative.as_euler("ZYX")[:, ::-1]
+
+
 def decompose(relative: Rotation) -> np.ndarray:
     """(N, 3) angles [abad, exfl, supr] of R = Rz(supr) Ry(exfl) Rx(abad) (paper eq. 1),
     rad, abad and supr unwrapped in time."""
-    supr_exfl_abad = relative.as_euler("ZYX")
-    angles = supr_exfl_abad[:, ::-1].copy()
-    angles[:, 0] = np.unwrap(angles[:, 0])
-    angles[:, 2] = np.unwrap(angles[:, 2])
+    angles = _eq1_angles(relative).copy()
+    for axis in _UNWRAPPED:
+        angles[:, axis] = np.unwrap(angles[:, axis])
     return angles
 
 
@@ -284,13 +293,12 @@ def orientation_wrist_motion(
     largest = 0.0
     for a in range(0, recording.n_samples, _BLOCK):
         relative = inverse * hand[a:a + _BLOCK]
-        supr_exfl_abad = relative.as_euler("ZYX")
-        for column, angle in zip(columns, supr_exfl_abad[:, ::-1].T, strict=True):
+        for column, angle in zip(columns, _eq1_angles(relative).T, strict=True):
             column[a:a + _BLOCK] = angle
         largest = max(largest, float(relative.magnitude().max()))
     del hand, quaternions, relative
-    columns[0] = np.unwrap(columns[0])
-    columns[2] = np.unwrap(columns[2])
+    for axis in _UNWRAPPED:
+        columns[axis] = np.unwrap(columns[axis])
     report = OrientationReport(
         filter=settings.filter,
         gain=settings.resolved_gain,
